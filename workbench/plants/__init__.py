@@ -1,0 +1,19 @@
+"""Plant library: valves, actuators, loads, fluid and composed servo plants.
+
+Every model is written once (nonlinear, numbers and CasADi symbols alike); linear models are
+derived from it by exact differentiation (:meth:`Plant.linearize`).
+"""
+
+from workbench.plants.actuators import AsymmetricCylinder, RotaryActuator, SymmetricCylinder
+from workbench.plants.base import OperatingPoint, Plant
+from workbench.plants.fluid import Fluid
+from workbench.plants.loads import MassLoad
+from workbench.plants.servo import HydraulicCharacteristics, StrokeResonance, ValveControlledServo
+from workbench.plants.valve_dynamics import FirstOrderValve, SecondOrderValve, StaticValve
+from workbench.plants.valves import FourWayValve, ServoValve, ThreeWayValve, ValveCoefficients
+
+__all__ = [
+    "AsymmetricCylinder", "FirstOrderValve", "Fluid", "FourWayValve", "HydraulicCharacteristics", "MassLoad",
+    "OperatingPoint", "Plant", "RotaryActuator", "SecondOrderValve", "ServoValve", "StaticValve",
+    "StrokeResonance", "SymmetricCylinder", "ThreeWayValve", "ValveCoefficients", "ValveControlledServo",
+]
