@@ -1,0 +1,115 @@
+"""Exact frequency-domain measures of SISO linear systems: margins and bandwidth.
+
+Crossings are bracketed on a dense logarithmic grid (200 points per decade spanning the
+system's pole and zero magnitudes) and then refined with Brent's method to machine precision,
+so margins are exact to the refinement tolerance rather than grid-limited.
+"""
+
+from __future__ import annotations
+
+import math
+from dataclasses import dataclass
+
+import control
+import numpy as np
+from scipy.optimize import brentq
+
+POINTS_PER_DECADE = 200
+
+
+@dataclass(frozen=True)
+class GainMargin:
+    """Gain (amplitude) margin Am of a loop.
+
+    Attributes
+    ----------
+    value_db : float
+        Am = −20·log10|L(jω180)| in dB (``inf`` if the phase never reaches −180°).
+    frequency : float
+        Phase-crossover frequency ω180 in rad/s (``nan`` if none).
+    """
+
+    value_db: float
+    frequency: float
+
+    @property
+    def value(self) -> float:
+        """The margin as a gain factor."""
+        return 10 ** (self.value_db / 20)
+
+
+@dataclass(frozen=True)
+class PhaseMargin:
+    """Phase margin φm of a loop: ``180° + ∠L(jωc)`` at the gain crossover ωc (rad/s)."""
+
+    value_deg: float
+    frequency: float
+
+
+def evaluate(system: control.StateSpace, omega: np.ndarray | float) -> np.ndarray:
+    """Frequency response of a SISO state-space system at ``s = jω`` (exact linear solves)."""
+    a, b, c, d = (np.asarray(m, dtype=float) for m in (system.A, system.B, system.C, system.D))
+    omega = np.atleast_1d(np.asarray(omega, dtype=float))
+    eye = np.eye(a.shape[0])
+    values = np.empty(omega.shape, dtype=complex)
+    for k, w in enumerate(omega):
+        values[k] = (c @ np.linalg.solve(1j * w * eye - a, b))[0, 0] + d[0, 0]
+    return values
+
+
+def frequency_grid(system: control.StateSpace, low: float | None = None, high: float | None = None) -> np.ndarray:
+    """Log grid covering every pole and zero of ``system`` by three decades either side."""
+    magnitudes = np.abs(np.concatenate([system.poles(), system.zeros()]))
+    magnitudes = magnitudes[np.isfinite(magnitudes) & (magnitudes > 1e-9)]
+    if magnitudes.size == 0:
+        magnitudes = np.array([1.0])
+    low = low or magnitudes.min() * 1e-3
+    high = high or magnitudes.max() * 1e3
+    count = int(math.ceil(math.log10(high / low) * POINTS_PER_DECADE)) + 1
+    return np.logspace(math.log10(low), math.log10(high), count)
+
+
+def _refined_roots(function, grid: np.ndarray, values: np.ndarray) -> list[float]:
+    """Roots of a real function of ω bracketed by sign changes of ``values`` on ``grid``."""
+    roots = []
+    for k in np.nonzero(np.sign(values[:-1]) * np.sign(values[1:]) < 0)[0]:
+        roots.append(brentq(function, grid[k], grid[k + 1], xtol=1e-14 * grid[k], rtol=1e-13))
+    return roots
+
+
+def gain_margin(loop: control.StateSpace) -> GainMargin:
+    """Smallest gain margin over all phase crossovers (∠L = −180° mod 360°) of the loop."""
+    grid = frequency_grid(loop)
+    response = evaluate(loop, grid)
+    margins = []
+    for w in _refined_roots(lambda w: evaluate(loop, w)[0].imag, grid, response.imag):
+        value = evaluate(loop, w)[0]
+        if value.real < 0:
+            margins.append(GainMargin(-20 * math.log10(abs(value)), w))
+    return min(margins, key=lambda m: m.value_db) if margins else GainMargin(math.inf, math.nan)
+
+
+def phase_margin(loop: control.StateSpace) -> PhaseMargin:
+    """Smallest phase margin over all gain crossovers |L| = 1 of the loop."""
+    grid = frequency_grid(loop)
+    response = evaluate(loop, grid)
+    margins = []
+    for w in _refined_roots(lambda w: math.log(abs(evaluate(loop, w)[0])), grid, np.log(np.abs(response))):
+        angle = math.degrees(np.angle(evaluate(loop, w)[0]))
+        margins.append(PhaseMargin((angle + 180.0 + 180.0) % 360.0 - 180.0, w))
+    return min(margins, key=lambda m: m.value_deg) if margins else PhaseMargin(math.inf, math.nan)
+
+
+def bandwidth(closed_loop: control.StateSpace, drop_db: float = 3.0) -> float:
+    """Lowest frequency (rad/s) where |T(jω)| falls ``drop_db`` below its DC value |T(0)|."""
+    grid = frequency_grid(closed_loop)
+    reference = abs(evaluate(closed_loop, grid[0] * 1e-3)[0])
+    level = reference * 10 ** (-drop_db / 20)
+    values = np.abs(evaluate(closed_loop, grid)) - level
+    below = np.nonzero(values < 0)[0]
+    if below.size == 0:
+        return math.inf
+    k = below[0]
+    if k == 0:
+        return grid[0]
+    return brentq(lambda w: abs(evaluate(closed_loop, w)[0]) - level, grid[k - 1], grid[k], xtol=1e-14 * grid[k])
