@@ -49,5 +49,5 @@ def require_in_range(
 
 
 def require_operating_point(owner: str, name: str, value: float, low: float, high: float, unit: str) -> None:
-    """Raise :class:`OperatingPointError` unless ``low <= value <= high``."""
-    require_in_range(owner, name, value, low, high, unit, error=OperatingPointError)
+    """Raise :class:`OperatingPointError` unless ``low < value < high`` (an open interval)."""
+    require_in_range(owner, name, value, low, high, unit, open_low=True, open_high=True, error=OperatingPointError)

@@ -27,7 +27,9 @@ import casadi as ca
 
 from workbench.plants import smooth
 from workbench.plants.valve_dynamics import StaticValve, ValveDynamics
-from workbench.plants.validation import require_in_range, require_non_negative, require_positive
+from workbench.plants.validation import (
+    require_in_range, require_non_negative, require_operating_point, require_positive,
+)
 
 
 @dataclass(frozen=True)
@@ -216,6 +218,12 @@ class ServoValve:
         return turbulent + laminar
 
     # -- linearised coefficients -----------------------------------------------------------------
+    pressure_name: ClassVar[str]
+
+    def pressure_range(self, supply_pressure: float) -> tuple[float, float]:
+        """Open interval of valid reference pressures (load or control pressure), Pa."""
+        raise NotImplementedError
+
     def reference_flow(self, spool, pressure, supply_pressure):
         """The flow whose derivatives define Kq, Kc, Kp: load flow (four-way) or control flow (three-way)."""
         raise NotImplementedError
@@ -232,6 +240,9 @@ class ServoValve:
         supply_pressure : float
             ps, Pa.
         """
+        require_positive(type(self).__name__, "supply_pressure", supply_pressure, "Pa")
+        low, high = self.pressure_range(supply_pressure)
+        require_operating_point(type(self).__name__, self.pressure_name, pressure, low, high, "Pa")
         i, p = ca.SX.sym("i"), ca.SX.sym("p")
         q = self.reference_flow(i / self.rated_current, p, supply_pressure)
         grad = ca.Function("grad", [i, p], [ca.gradient(q, i), -ca.gradient(q, p)])
@@ -273,6 +284,10 @@ class FourWayValve(ServoValve):
 
     rated_edges: ClassVar[int] = 2
     leakage_per_edge: ClassVar[float] = 1.0
+    pressure_name: ClassVar[str] = "load_pressure"
+
+    def pressure_range(self, supply_pressure: float) -> tuple[float, float]:
+        return -supply_pressure, supply_pressure
 
     def port_flows(self, spool, pressure_a, pressure_b, supply_pressure):
         """Flow into port A and flow out of port B, m³/s."""
@@ -309,6 +324,10 @@ class ThreeWayValve(ServoValve):
 
     rated_edges: ClassVar[int] = 1
     leakage_per_edge: ClassVar[float] = 0.5
+    pressure_name: ClassVar[str] = "control_pressure"
+
+    def pressure_range(self, supply_pressure: float) -> tuple[float, float]:
+        return 0.0, supply_pressure
 
     def control_flow(self, spool, control_pressure, supply_pressure):
         """Flow into port C, m³/s (eqs. 3-28, 3-33)."""
