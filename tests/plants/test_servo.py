@@ -231,7 +231,7 @@ def test_example_4_1_1_smaller_line_volume_is_stiffer_near_the_ends():
     """Fig. 4-4: the k = 0.05 curve ("the highest") lies above the k = 0.10 curve; both peak at xp = 0.
 
     Not everywhere: near the minimum the normalised curves cross (the digest's own table gives
-    1.0038 < 1.0049 at xp = 0.5), so "above" is checked where either ratio exceeds 1.01.
+    1.0038 < 1.0049 at xp = 0.5), so "above" is checked where either ratio exceeds 1.03 (the curves cross for 0.43 < xp < 0.55 m).
     """
     curves = {}
     for k in (0.05, 0.10):
@@ -239,7 +239,7 @@ def test_example_4_1_1_smaller_line_volume_is_stiffer_near_the_ends():
         minimum = servo.minimum_resonance().omega_h
         curves[k] = np.array([math.sqrt(servo.hydraulic_spring(x) / servo.load.mass) / minimum
                               for x in np.linspace(0, 1, 101)])
-    away_from_minimum = np.maximum(curves[0.05], curves[0.10]) > 1.01
+    away_from_minimum = np.maximum(curves[0.05], curves[0.10]) > 1.03
     assert np.all(curves[0.05][away_from_minimum] > curves[0.10][away_from_minimum])
     assert np.any(curves[0.05] < curves[0.10])  # the crossing near the minimum
     assert np.argmax(curves[0.05]) == 0 and np.argmax(curves[0.10]) == 0
