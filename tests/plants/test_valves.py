@@ -153,9 +153,17 @@ def test_pressure_sensitivity_independent_of_geometry(opening, load_ratio, disch
 @settings(max_examples=30, deadline=None)
 @given(supply=st.floats(20e5, 350e5))
 def test_null_flow_gain_scales_with_root_supply(supply):
-    # rydberg_ch1-3.md §2.6 [D]: Kq0 ∝ √ps (exact derivatives at null, smoothing error ~1e-7)
+    # rydberg_ch1-3.md §2.6 [D]: Kq0 ∝ √ps (exact derivatives at null; the smoothing error grows to
+    # w²/(4·(ps/2)²) = 2.5e-5 at ps = 20 bar, see test_flow_law_meets_documented_accuracy)
     ratio = CRITICAL_4.coefficients(0.0, 0.0, supply).K_q / CRITICAL_4.coefficients(0.0, 0.0, PS).K_q
-    assert ratio == approx(math.sqrt(supply / PS), 1e-5)
+    assert ratio == approx(math.sqrt(supply / PS), IDENTITY_RTOL)
+
+
+def test_flow_law_meets_documented_accuracy():
+    # valves.py module docstring: "relative flow error < 1e-6 above 10 bar" (0.1 bar smoothing width).
+    # Four-way critical centre, valve drop 20 bar = 10 bar per edge, against eq. (3-1) (rydberg_ch1-3.md §2.4)
+    textbook = CQ * W * XV_MAX * math.sqrt(20e5 / RHO)
+    assert CRITICAL_4.reference_flow(1.0, PS - 20e5, PS) == approx(textbook, 1e-6)
 
 
 # -- catalogue rating, §2.7 and Appendix 1 ----------------------------------------------------------
