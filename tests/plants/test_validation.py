@@ -39,12 +39,6 @@ def servo(**changes):
                                    "supply_pressure": SUPPLY, "transducer_gain": 10.0, **changes})
 
 
-@pytest.fixture
-def appendix1_servo():
-    """The position servo of Rydberg Appendix 1 (no line volumes)."""
-    return servo()
-
-
 @pytest.mark.parametrize("build, name, value, valid", [
     (symmetric, "piston_area", 0.0, "> 0"),
     (symmetric, "piston_area", -PISTON_AREA, "> 0"),
@@ -97,7 +91,7 @@ def test_non_finite_parameter(build, name, value):
     assert "finite" in str(caught.value)
 
 
-# -- operating points --------------------------------------------------------------------------------
+# -- operating points (appendix1_servo from tests/conftest.py: no line volumes) -----------------------
 
 @pytest.mark.parametrize("position", [-0.1, 1.5, math.nan])
 def test_position_outside_stroke(appendix1_servo, position):

@@ -159,11 +159,12 @@ def test_null_flow_gain_scales_with_root_supply(supply):
     assert ratio == approx(math.sqrt(supply / PS), IDENTITY_RTOL)
 
 
-def test_flow_law_meets_documented_accuracy():
-    # valves.py module docstring: "relative flow error < 1e-6 above 10 bar" (0.1 bar smoothing width).
-    # Four-way critical centre, valve drop 20 bar = 10 bar per edge, against eq. (3-1) (rydberg_ch1-3.md §2.4)
-    textbook = CQ * W * XV_MAX * math.sqrt(20e5 / RHO)
-    assert CRITICAL_4.reference_flow(1.0, PS - 20e5, PS) == approx(textbook, 1e-6)
+@pytest.mark.parametrize("edge_drop, bound", [(10e5, 2.5e-5), (50e5, 1e-6)])
+def test_flow_law_meets_documented_accuracy(edge_drop, bound):
+    # valves.py module docstring: relative flow error width²/(4Δp²) = 2.5e-5 at 10 bar, 1e-6 at 50 bar per edge
+    # Four-way critical centre (two edges in series) against eq. (3-1) (rydberg_ch1-3.md §2.4)
+    textbook = CQ * W * XV_MAX * math.sqrt(2 * edge_drop / RHO)
+    assert CRITICAL_4.reference_flow(1.0, PS - 2 * edge_drop, PS) == approx(textbook, rel=1.01 * bound)
 
 
 # -- catalogue rating, §2.7 and Appendix 1 ----------------------------------------------------------

@@ -78,11 +78,11 @@ class Cylinder(Actuator):
 
     stroke: float
 
-    def _check_cylinder(self, line_volume_a: float, line_volume_b: float) -> None:
+    def _check_cylinder(self, line_volumes: dict[str, float]) -> None:
         owner = type(self).__name__
         require_positive(owner, "stroke", self.stroke, "m")
-        require_non_negative(owner, "line_volume_a", line_volume_a, "m^3")
-        require_non_negative(owner, "line_volume_b", line_volume_b, "m^3")
+        for name, volume in line_volumes.items():
+            require_non_negative(owner, name, volume, "m^3")
 
     @property
     def line_volumes(self) -> tuple[float, float]:
@@ -128,7 +128,7 @@ class SymmetricCylinder(Cylinder):
     def __post_init__(self) -> None:
         super().__post_init__()
         require_positive(type(self).__name__, "piston_area", self.piston_area, "m^2")
-        self._check_cylinder(self.line_volume, self.line_volume)
+        self._check_cylinder({"line_volume": self.line_volume})
 
     @property
     def displacements(self) -> tuple[float, float]:
@@ -165,7 +165,7 @@ class AsymmetricCylinder(Cylinder):
         owner = type(self).__name__
         require_positive(owner, "piston_area", self.piston_area, "m^2")
         require_in_range(owner, "area_ratio", self.area_ratio, 0.0, 1.0, "(A2/A1)", open_low=True)
-        self._check_cylinder(self.line_volume_a, self.line_volume_b)
+        self._check_cylinder({"line_volume_a": self.line_volume_a, "line_volume_b": self.line_volume_b})
 
     @property
     def displacements(self) -> tuple[float, float]:

@@ -7,9 +7,9 @@ dynamics of :mod:`workbench.plants.valve_dynamics`.
 
 Each metering edge obeys the turbulent orifice law ``q = Ce·a(x̂)·sign(Δp)·√|Δp|`` with
 ``Ce = Cq·w·xvN·√(2/ρ)`` (eq. 3-1 written per edge). Regularisation: ``sign·√`` is
-:func:`~workbench.plants.smooth.signed_sqrt` with width ``pressure_width`` (0.1 bar by default,
-relative flow error < 1e-6 above 10 bar); on a critical-centre valve the switch between the
-supply and the tank edge at ``x̂ = 0`` is a tanh step of width ``spool_width`` (1e-5 of rated
+:func:`~workbench.plants.smooth.signed_sqrt` with width ``pressure_width`` (0.1 bar by default;
+relative flow error ``width²/(4Δp²)``, 2.5e-5 at 10 bar and 1e-6 at 50 bar across an edge); on a
+critical-centre valve the switch between the supply and the tank edge at ``x̂ = 0`` is a tanh step of width ``spool_width`` (1e-5 of rated
 stroke), which keeps ``q = 0`` and the textbook null gains exactly at ``x̂ = 0``; on an
 under-lapped valve the edge openings ``max(U ± xv, 0)`` use :func:`~workbench.plants.smooth.ramp`
 of the same width. Laminar centre leakage (eq. 3-14/3-15) is a conductance on every edge,
@@ -310,7 +310,7 @@ class FourWayValve(ServoValve):
 
     def centre_flow(self, supply_pressure: float) -> float:
         return 2 * self.edge_coefficient * self.underlap_ratio * math.sqrt(supply_pressure / 2) + \
-            self.centre_leakage * supply_pressure
+            2 * self.leakage_per_edge * self.centre_leakage * supply_pressure / 2
 
 
 @dataclass(frozen=True, kw_only=True)
@@ -345,4 +345,4 @@ class ThreeWayValve(ServoValve):
 
     def centre_flow(self, supply_pressure: float) -> float:
         return self.edge_coefficient * self.underlap_ratio * math.sqrt(supply_pressure / 2) + \
-            self.centre_leakage * supply_pressure / 2
+            self.leakage_per_edge * self.centre_leakage * supply_pressure / 2
