@@ -9,12 +9,13 @@ Each metering edge obeys the turbulent orifice law ``q = Ce·a(x̂)·sign(Δp)·
 ``Ce = Cq·w·xvN·√(2/ρ)`` (eq. 3-1 written per edge). Regularisation: ``sign·√`` is
 :func:`~workbench.plants.smooth.signed_sqrt` with width ``pressure_width`` (0.1 bar by default;
 relative flow error ``width²/(4Δp²)``, 2.5e-5 at 10 bar and 1e-6 at 50 bar across an edge); on a
-critical-centre valve the switch between the supply and the tank edge at ``x̂ = 0`` is a tanh step of width ``spool_width`` (1e-5 of rated
-stroke), which keeps ``q = 0`` and the textbook null gains exactly at ``x̂ = 0``; on an
-under-lapped valve the edge openings ``max(U ± xv, 0)`` use :func:`~workbench.plants.smooth.ramp`
-of the same width. Laminar centre leakage (eq. 3-14/3-15) is a conductance on every edge,
-sized so the valve's null flow-pressure coefficient equals ``centre_leakage`` (Kc0) and the
-blocked-port centre flow is ``qc = Kc0·ps`` (Appendix 1, slide b2).
+critical-centre valve the switch between the supply and the tank edge at ``x̂ = 0`` is a tanh
+step of width ``spool_width`` (1e-5 of rated stroke), which keeps ``q = 0`` and the textbook null
+gains exactly at ``x̂ = 0``; on an under-lapped valve the edge openings ``max(U ± xv, 0)`` use
+:func:`~workbench.plants.smooth.ramp` of the same width. Laminar centre leakage (eq. 3-14/3-15)
+is a conductance on every edge, sized so the valve's null flow-pressure coefficient equals
+``centre_leakage`` (Kc0); the blocked-port centre flow of a four-way valve is then
+``qc = Kc0·ps`` (Appendix 1, slide b2), of a three-way valve ``Kc0·ps/4``.
 """
 
 from __future__ import annotations
