@@ -122,7 +122,8 @@ def test_load_force_reaching_supply_pressure(appendix1_servo, load_force):
 def test_load_force_below_supply_limit_is_held(appendix1_servo):
     force = 0.5 * PISTON_AREA * SUPPLY
     point = appendix1_servo.operating_point(position=0.5, load_force=force)
-    load_pressure = appendix1_servo.outputs(point.state, point.input)[4]
+    outputs = appendix1_servo.outputs(point.state, point.input)
+    load_pressure = outputs[appendix1_servo.output_names.index("load_pressure")]
     assert load_pressure == pytest.approx(force / PISTON_AREA, rel=1e-9)
 
 

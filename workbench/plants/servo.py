@@ -11,7 +11,8 @@ Nonlinear model (Rydberg §4.1, §4.2 and the standard per-chamber form of ch. 4
 With a :class:`~workbench.plants.valves.ThreeWayValve` chamber B is held at supply pressure
 (differential cylinder, §4.3) and ``pB`` is not a state. The load pressure output is
 ``pL = pA − α·pB`` (α = A2/A1), i.e. the net hydraulic force over A1; for a symmetric
-cylinder that is the book's ``p1 − p2``.
+cylinder that is the book's ``p1 − p2``. The acceleration output (for acceleration feedback, §7.3)
+is the right-hand side of the force balance.
 """
 
 from __future__ import annotations
@@ -143,7 +144,8 @@ class ValveControlledServo(Plant):
     def input_names(self) -> tuple[str, ...]:
         return ("current" if self.amplifier_gain is None else "voltage", "load_force")
 
-    output_names = ("position", "velocity", "pressure_a", "pressure_b", "load_pressure", "feedback_voltage")
+    output_names = ("position", "velocity", "acceleration", "pressure_a", "pressure_b", "load_pressure",
+                    "feedback_voltage")
 
     @property
     def state_scale(self) -> np.ndarray:
@@ -177,8 +179,7 @@ class ValveControlledServo(Plant):
         volume_a, volume_b = self.actuator.chamber_volumes(position)
         leak_a, leak_b = self.actuator.leakage_flows(pressure_a, pressure_b)
         beta = self.fluid.bulk_modulus
-        force = area_a * pressure_a - area_b * pressure_b - self.load.friction_force(velocity) - u[1]
-        derivatives = [velocity, force / self.load.mass]
+        derivatives = [velocity, self._acceleration(velocity, pressure_a, pressure_b, u[1])]
         if self.three_way:
             q_a = self.valve.control_flow(spool, pressure_a, self.supply_pressure)
             derivatives.append(beta / volume_a * (q_a - area_a * velocity - leak_a))
@@ -188,11 +189,16 @@ class ValveControlledServo(Plant):
             derivatives.append(beta / volume_b * (-q_b + area_b * velocity + leak_b))
         return derivatives + dynamics.derivatives(spool_states, command)
 
+    def _acceleration(self, velocity, pressure_a, pressure_b, load_force):
+        area_a, area_b = self.actuator.displacements
+        force = area_a * pressure_a - area_b * pressure_b - self.load.friction_force(velocity) - load_force
+        return force / self.load.mass
+
     def output(self, x, u) -> list:
         position, velocity, pressure_a, pressure_b, _ = self._unpack(x)
         ratio = self.actuator.displacements[1] / self.actuator.displacements[0]
-        return [position, velocity, pressure_a, pressure_b, pressure_a - ratio * pressure_b,
-                self.transducer_gain * position]
+        return [position, velocity, self._acceleration(velocity, pressure_a, pressure_b, u[1]), pressure_a,
+                pressure_b, pressure_a - ratio * pressure_b, self.transducer_gain * position]
 
     # -- operating points ----------------------------------------------------------------------------
     @property
