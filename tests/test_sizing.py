@@ -117,7 +117,7 @@ def test_certified_stiffness_with_low_leakage_valve(improved):
     analysis = analyse_position_loop(servo, improved.amplifier_gain, servo.operating_point(position=0.5))
     assert analysis.static_stiffness == pytest.approx(8.0e6, rel=BOOK_ROUNDING)
     budget = error_budget(analysis, load_force=10e3, threshold_current=improved["Delta_i_TH"],
-                          transducer_gain=10.0, allowed_error=2e-3)
+                          amplifier_gain=improved.amplifier_gain, transducer_gain=10.0, allowed_error=2e-3)
     assert budget.total_error == pytest.approx(1.75e-3, rel=BOOK_ROUNDING)
     assert budget.passed
 

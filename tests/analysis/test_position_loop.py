@@ -76,13 +76,13 @@ def test_phase_margin_is_close_to_90_degrees(section_7_1):
 def test_bandwidth_is_about_the_loop_gain_and_matches_python_control(section_7_1):
     """§4.2.1: ωb ≈ ωc ≈ Kv (an approximation: 10 % here); exact −3 dB value cross-checked with python-control."""
     _, analysis = section_7_1
-    reference = control.bandwidth(analysis.loop.channel("position", "position_command"))
+    reference = control.bandwidth(analysis.loop.channel("position", "reference"))
     assert analysis.bandwidth == pytest.approx(reference, rel=1e-6)
     assert analysis.bandwidth == pytest.approx(analysis.K_v, rel=0.1)
 
 
 def test_static_stiffness_matches_closed_form(section_7_1):
-    """§7.1.2: Sc(0) = Kv·Ap²/Kce = 20·(2.5e-3)²/1e-11 = 1.25e10 N/m."""
+    """§7.1.2: Sc(0) = Kv·Ap²/Kce = 20·(2.5e-3)²/1e-11 = 1.25e7 N/m."""
     _, analysis = section_7_1
     assert analysis.static_stiffness == pytest.approx(20.0 * 2.5e-3**2 / 1.0e-11, rel=1e-6)
 
@@ -114,7 +114,7 @@ def test_margins_of_a_loop_without_crossings():
 def test_error_budget_of_section_7_1(section_7_1, section_7_1_servo):
     """§7.1.2: threshold error ΔXp = ε·iN/(Ksa·Kf); load error ΔF/Sc."""
     _, analysis = section_7_1
-    budget = error_budget(analysis, load_force=1.0e4, threshold_current=0.01 * 0.05,
+    budget = error_budget(analysis, load_force=1.0e4, threshold_current=0.01 * 0.05, amplifier_gain=SECTION_7_1_GAIN,
                           transducer_gain=section_7_1_servo.transducer_gain, allowed_error=1.2e-3)
     assert budget.threshold_error == pytest.approx(0.01 * 0.05 / (0.1 * 25.0), rel=1e-12)
     assert budget.load_force_error == pytest.approx(1.0e4 / analysis.static_stiffness, rel=1e-12)

@@ -1,13 +1,17 @@
-"""Analysis of linearized servo loops: margins, bandwidth, stiffness and error budgets."""
+"""Analysis of linearized servo loops: margins, bandwidth, stiffness, error budgets, simulation."""
 
+from workbench.analysis.closed_loop import (
+    ClosedLoop, LoopAnalysis, analyse_loop, closed_loop, static_gain, velocity_constant,
+)
 from workbench.analysis.frequency import GainMargin, PhaseMargin, bandwidth, evaluate, gain_margin, phase_margin
 from workbench.analysis.position_loop import (
-    ErrorBudget, PositionLoop, PositionLoopAnalysis, analyse_position_loop, error_budget, position_loop,
-    threshold_current_for_error, threshold_position_error, velocity_constant,
+    ErrorBudget, analyse_position_loop, error_budget, position_loop, proportional_controller,
+    threshold_current_for_error, threshold_position_error,
 )
 
 __all__ = [
-    "ErrorBudget", "GainMargin", "PhaseMargin", "PositionLoop", "PositionLoopAnalysis", "analyse_position_loop",
-    "bandwidth", "error_budget", "evaluate", "gain_margin", "phase_margin", "position_loop",
-    "threshold_current_for_error", "threshold_position_error", "velocity_constant",
+    "ClosedLoop", "ErrorBudget", "GainMargin", "LoopAnalysis", "PhaseMargin", "analyse_loop",
+    "analyse_position_loop", "bandwidth", "closed_loop", "error_budget", "evaluate", "gain_margin", "phase_margin",
+    "position_loop", "proportional_controller", "static_gain", "threshold_current_for_error",
+    "threshold_position_error", "velocity_constant",
 ]

@@ -46,25 +46,43 @@ class PhaseMargin:
     frequency: float
 
 
+def sample_time(system: control.StateSpace) -> float:
+    """Sample time of a discrete system, 0 for a continuous one."""
+    return float(system.dt) if system.dt not in (None, 0, True) else 0.0
+
+
 def evaluate(system: control.StateSpace, omega: np.ndarray | float) -> np.ndarray:
-    """Frequency response of a SISO state-space system at ``s = jω`` (exact linear solves)."""
+    """Frequency response of a SISO state-space system at ``s = jω`` or ``z = exp(jω·Ts)`` (exact linear solves)."""
     a, b, c, d = (np.asarray(m, dtype=float) for m in (system.A, system.B, system.C, system.D))
     omega = np.atleast_1d(np.asarray(omega, dtype=float))
+    dt = sample_time(system)
+    points = np.exp(1j * omega * dt) if dt else 1j * omega
     eye = np.eye(a.shape[0])
     values = np.empty(omega.shape, dtype=complex)
-    for k, w in enumerate(omega):
-        values[k] = (c @ np.linalg.solve(1j * w * eye - a, b))[0, 0] + d[0, 0]
+    for k, point in enumerate(points):
+        values[k] = (c @ np.linalg.solve(point * eye - a, b))[0, 0] + d[0, 0] if a.size else d[0, 0]
     return values
 
 
+def continuous_poles_and_zeros(system: control.StateSpace) -> np.ndarray:
+    """Poles and zeros as s-plane values (a discrete system's mapped by ``s = ln(z)/Ts``)."""
+    roots = np.concatenate([system.poles(), system.zeros()])
+    dt = sample_time(system)
+    if dt:
+        roots = roots[np.abs(roots) > 0]
+        roots = np.log(roots.astype(complex)) / dt
+    return roots
+
+
 def frequency_grid(system: control.StateSpace, low: float | None = None, high: float | None = None) -> np.ndarray:
-    """Log grid covering every pole and zero of ``system`` by three decades either side."""
-    magnitudes = np.abs(np.concatenate([system.poles(), system.zeros()]))
+    """Log grid covering every pole and zero of ``system`` by three decades either side (up to Nyquist if sampled)."""
+    magnitudes = np.abs(continuous_poles_and_zeros(system))
     magnitudes = magnitudes[np.isfinite(magnitudes) & (magnitudes > 1e-9)]
     if magnitudes.size == 0:
         magnitudes = np.array([1.0])
+    dt = sample_time(system)
     low = low or magnitudes.min() * 1e-3
-    high = high or magnitudes.max() * 1e3
+    high = high or (magnitudes.max() * 1e3 if not dt else math.pi / dt * (1 - 1e-9))
     count = int(math.ceil(math.log10(high / low) * POINTS_PER_DECADE)) + 1
     return np.logspace(math.log10(low), math.log10(high), count)
 

@@ -30,6 +30,7 @@ from workbench.plants.actuators import Actuator
 from workbench.plants.base import OperatingPoint, Plant
 from workbench.plants.fluid import Fluid
 from workbench.plants.loads import MassLoad
+from workbench.plants.modes import pole_pair_near
 from workbench.plants.valve_dynamics import StaticValve
 from workbench.plants.valves import FourWayValve, ServoValve, ThreeWayValve
 from workbench.plants.validation import require_positive
@@ -303,20 +304,5 @@ class ValveControlledServo(Plant):
     def _resonant_pair(self, point: OperatingPoint, omega_spring: float) -> tuple[float, float]:
         """ωh and δh of the hydraulic pole pair: the pair of poles (valve static) nearest √(K_h/Mt)."""
         static = replace(self, valve=replace(self.valve, dynamics=StaticValve()))
-        n = len(static.state_names)
-        reduced = OperatingPoint(point.state[:n], point.input)
-        poles = np.linalg.eigvals(static.jacobians(reduced)[0])
-        poles = poles[np.abs(poles) > 1e-9 * omega_spring]
-        pairs = [(a, b) for k, a in enumerate(poles) for b in poles[k + 1:]
-                 if (abs(a.imag) > 0 and np.isclose(a, np.conj(b))) or (a.imag == 0 and b.imag == 0)]
-        if not pairs:
-            raise OperatingPointError("operating_point", position_of(point), "a point with a hydraulic pole pair",
-                                      type(self).__name__)
-        a, b = min(pairs, key=lambda ab: abs(math.log(math.sqrt(abs(ab[0] * ab[1])) / omega_spring)))
-        omega = math.sqrt(abs((a * b).real))
-        return omega, float(-(a + b).real / (2 * omega))
-
-
-def position_of(point: OperatingPoint) -> float:
-    """Actuator position of a servo operating point."""
-    return float(point.state[0])
+        reduced = OperatingPoint(point.state[:len(static.state_names)], point.input)
+        return pole_pair_near(np.linalg.eigvals(static.jacobians(reduced)[0]), omega_spring)

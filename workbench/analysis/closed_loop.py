@@ -1,0 +1,205 @@
+"""Linear closed loops of any servo controller with a linearized servo plant.
+
+The plant is linearized at an operating point (and sampled with a zero-order hold when the
+controller is sampled); controller and plant are connected by signal name with python-control.
+Named loop-breaking points:
+
+* ``valve_input`` — all loops broken at the valve current: the margins of the servo (the valve
+  is the single actuator, so this is the loop every feedback shares);
+* ``position_feedback`` — only the position measurement broken, stabilising feedbacks closed:
+  its ``lim s·L(s)`` is the loop gain ``K_v′`` of Rydberg §7.4 and §7.9.1;
+* the closed loop from ``reference`` (tracking) and from ``load_force`` (stiffness).
+"""
+
+from __future__ import annotations
+
+import math
+from dataclasses import dataclass, replace
+
+import control
+import numpy as np
+
+from workbench.analysis.frequency import (
+    GainMargin, PhaseMargin, bandwidth, evaluate, gain_margin, phase_margin, sample_time,
+)
+from workbench.controllers.blocks import PID
+from workbench.controllers.servo_controller import ServoController
+from workbench.plants.base import OperatingPoint
+from workbench.plants.modes import pole_pair_near
+from workbench.plants.servo import ValveControlledServo
+from workbench.plants.valve_dynamics import StaticValve
+
+
+def _renamed(system: control.StateSpace, inputs=None, outputs=None) -> control.StateSpace:
+    return control.ss(system.A, system.B, system.C, system.D, dt=system.dt,
+                      inputs=inputs or list(system.input_labels), outputs=outputs or list(system.output_labels),
+                      states=list(system.state_labels) or None)
+
+
+def siso(system: control.StateSpace, output: str, input: str, sign: float = 1.0) -> control.StateSpace:
+    """The SISO channel ``output ← input`` of a named MIMO system, times ``sign``."""
+    i, o = list(system.input_labels).index(input), list(system.output_labels).index(output)
+    return control.ss(system.A, system.B[:, [i]], sign * system.C[[o], :], sign * system.D[[o], :][:, [i]],
+                      dt=system.dt)
+
+
+@dataclass(frozen=True)
+class ClosedLoop:
+    """A servo plant and controller connected, with its loop-breaking points.
+
+    Attributes
+    ----------
+    plant : control.StateSpace
+        The linearized plant (sampled with ZOH for a sampled controller).
+    controller : control.StateSpace
+        The linear controller.
+    system : control.StateSpace
+        Inputs ``reference``, ``load_force``; outputs the plant outputs and ``current``.
+    """
+
+    plant: control.StateSpace
+    controller: control.StateSpace
+
+    @property
+    def system(self) -> control.StateSpace:
+        outputs = list(self.plant.output_labels) + ["current"]
+        return control.interconnect([self.plant, self.controller], inplist=["reference", "load_force"],
+                                    outlist=outputs, outputs=outputs, inputs=["reference", "load_force"],
+                                    check_unused=False)
+
+    def channel(self, output: str, input: str) -> control.StateSpace:
+        """A SISO closed-loop channel, e.g. ``("position", "load_force")``."""
+        return siso(self.system, output, input)
+
+    @property
+    def open_loop(self) -> control.StateSpace:
+        """``L(s)`` broken at the valve input (the loop of the margins)."""
+        return self.broken_at("valve_input")
+
+    def broken_at(self, at: str) -> control.StateSpace:
+        """``L(s)`` in the negative-feedback convention, broken at ``valve_input`` or ``position_feedback``."""
+        if at == "valve_input":
+            controller = _renamed(self.controller, outputs=["current_command"])
+            loop = control.interconnect([self.plant, controller], inplist=["current"], outlist=["current_command"],
+                                        inputs=["current"], outputs=["current_command"], check_unused=False)
+            return siso(loop, "current_command", "current", sign=-1.0)
+        if at == "position_feedback":
+            inputs = ["position_measured" if name == "position" else name for name in self.controller.input_labels]
+            controller = _renamed(self.controller, inputs=inputs)
+            loop = control.interconnect([self.plant, controller], inplist=["position_measured"], outlist=["position"],
+                                        inputs=["position_measured"], outputs=["position"], check_unused=False)
+            return siso(loop, "position", "position_measured", sign=-1.0)
+        raise ValueError(f"unknown loop-breaking point {at!r}; use 'valve_input' or 'position_feedback'")
+
+
+def closed_loop(servo: ValveControlledServo, controller: ServoController, point: OperatingPoint) -> ClosedLoop:
+    """Connect ``controller`` to ``servo`` linearized at ``point``."""
+    plant = servo.linearize(point)
+    if servo.input_names[0] != "current":
+        raise ValueError("closed loops need a servo whose first input is the valve current (no amplifier_gain)")
+    if controller.sampled:
+        plant = control.sample_system(plant, controller.sample_time, method="zoh")
+        plant = _renamed(plant, inputs=list(servo.input_names), outputs=list(servo.output_names))
+    return ClosedLoop(plant=plant, controller=controller.to_statespace())
+
+
+@dataclass(frozen=True)
+class LoopAnalysis:
+    """Certified linear measures of a servo loop (exact, from the assembled closed loop).
+
+    Attributes
+    ----------
+    K_v : float
+        ``lim s·L(s)`` with ``L`` broken at the position feedback, 1/s (K_v′ with stabilising feedbacks).
+    gain_margin, phase_margin : GainMargin, PhaseMargin
+        At the valve input.
+    bandwidth : float
+        −3 dB bandwidth of position/reference, rad/s.
+    static_stiffness : float
+        ``−ΔF_L/ΔXp`` at DC, N/m (``inf`` with integral action).
+    omega_h, delta_h : float
+        The hydraulic mode with the stabilising feedbacks closed and the position loop open
+        (ωh′, δh′ of Rydberg §7.4, §7.9.1), valve taken static.
+    stable : bool
+        All closed-loop poles in the open left half-plane (inside the unit circle if sampled).
+    loop : ClosedLoop
+    """
+
+    K_v: float
+    gain_margin: GainMargin
+    phase_margin: PhaseMargin
+    bandwidth: float
+    static_stiffness: float
+    omega_h: float
+    delta_h: float
+    stable: bool
+    loop: ClosedLoop
+
+    def dynamic_stiffness(self, omega) -> np.ndarray:
+        """|ΔF_L/ΔXp|(jω) with the loop closed, N/m."""
+        return 1.0 / np.abs(evaluate(self.loop.channel("position", "load_force"), omega))
+
+    def load_error(self, load_force: float) -> float:
+        """Static position error caused by a load-force step, m."""
+        return abs(load_force) / self.static_stiffness
+
+
+def velocity_constant(loop: control.StateSpace) -> float:
+    """``K_v = lim_{s→0} s·L(s)`` of a type-1 loop, evaluated far below every pole, 1/s."""
+    poles = np.abs(loop.poles())
+    dt = sample_time(loop)
+    if dt:
+        poles = np.abs(np.log(loop.poles()[np.abs(loop.poles()) > 0].astype(complex)) / dt)
+    scale = poles[poles > 1e-9 * max(poles.max(), 1.0)].min()
+    omega = 1e-7 * scale
+    return float(abs(1j * omega * evaluate(loop, omega)[0]))
+
+
+def static_gain(system: control.StateSpace) -> float:
+    """DC gain of a SISO system (``s = 0`` or ``z = 1``)."""
+    a, b, c, d = (np.asarray(m, dtype=float) for m in (system.A, system.B, system.C, system.D))
+    if sample_time(system):
+        a = a - np.eye(a.shape[0])
+    try:
+        return float((d - c @ np.linalg.solve(a, b))[0, 0])
+    except np.linalg.LinAlgError:
+        return math.inf
+
+
+def stabilised_mode(servo: ValveControlledServo, controller: ServoController, point: OperatingPoint) -> tuple[float, float]:
+    """ωh′, δh′: the hydraulic pole pair with the stabilising feedbacks closed, position loop open, valve static."""
+    static = replace(servo, valve=replace(servo.valve, dynamics=StaticValve()))
+    inner = replace(controller, pid=PID(kp=0.0, name=controller.pid.name), feedforward=(), prefilter=None,
+                    sample_time=None)
+    reduced = OperatingPoint(point.state[:len(static.state_names)], point.input)
+    spring = math.sqrt(servo.hydraulic_spring(float(point.state[0])) / servo.load.mass)
+    poles = np.linalg.eigvals(closed_loop(static, inner, reduced).system.A)
+    # the feedbacks can move the mode far (velocity feedback: ×√Kvfv); take the least damped oscillatory pair
+    oscillatory = poles[poles.imag > 0]
+    if oscillatory.size:
+        target = oscillatory[np.argmin(-oscillatory.real / np.abs(oscillatory))]
+        return float(abs(target)), float(-target.real / abs(target))
+    return pole_pair_near(poles, spring)
+
+
+def analyse_loop(servo: ValveControlledServo, controller: ServoController, point: OperatingPoint) -> LoopAnalysis:
+    """Margins, loop gain, bandwidth, stiffness and the stabilised hydraulic mode of a servo loop.
+
+    Examples
+    --------
+    See ``tests/analysis/test_closed_loop.py`` for the §7.9.1 and §7.2 cross-checks.
+    """
+    loop = closed_loop(servo, controller, point)
+    valve_loop = loop.open_loop
+    poles = loop.system.poles()
+    stable = bool(np.all(np.abs(poles) < 1.0)) if sample_time(loop.plant) else bool(np.all(poles.real < 0))
+    compliance = static_gain(loop.channel("position", "load_force"))
+    omega_h, delta_h = stabilised_mode(servo, controller, point)
+    return LoopAnalysis(
+        K_v=velocity_constant(loop.broken_at("position_feedback")),
+        gain_margin=gain_margin(valve_loop),
+        phase_margin=phase_margin(valve_loop),
+        bandwidth=bandwidth(loop.channel("position", "reference")),
+        static_stiffness=-1.0 / compliance if compliance != 0 else math.inf,
+        omega_h=omega_h, delta_h=delta_h, stable=stable, loop=loop,
+    )

@@ -1,0 +1,49 @@
+"""What the closed-loop assembly, the simulator and the tuner need of a controller."""
+
+from __future__ import annotations
+
+from typing import Protocol
+
+import casadi as ca
+import control
+import numpy as np
+
+from workbench.controllers.parameters import Parameter
+
+
+class Controller(Protocol):
+    """A servo controller: measured signals in, valve current out.
+
+    Attributes
+    ----------
+    signals : tuple of str
+        Signals read, in :data:`workbench.controllers.blocks.SIGNALS` order, ``reference`` first.
+    state_names : tuple of str
+        Internal states.
+    parameters : tuple of Parameter
+        All parameters (qualified names) with values, bounds and units.
+    sample_time : float or None
+        Ts for a sampled controller, ``None`` for a continuous one.
+    output_limits : (float, float) or None
+        Current saturation, A.
+    function : casadi.Function
+        ``(x, signals, p) -> (dx/dt or x[k+1], current, unsaturated current)``, ``p`` ordered as
+        ``parameters``; it accepts CasADi symbols for ``p`` (the tuner) as well as numbers.
+    """
+
+    signals: tuple[str, ...]
+    state_names: tuple[str, ...]
+    parameters: tuple[Parameter, ...]
+    sample_time: float | None
+    output_limits: tuple[float, float] | None
+    function: ca.Function
+
+    @property
+    def sampled(self) -> bool: ...
+
+    @property
+    def parameter_vector(self) -> np.ndarray: ...
+
+    def with_values(self, values) -> "Controller": ...
+
+    def to_statespace(self) -> control.StateSpace: ...
