@@ -373,18 +373,21 @@ def _complex_intersections(loop: control.StateSpace, describing_function: Descri
                   for i in (-1, 0, 1) for j in (-1, 0, 1) if (i, j) != (0, 0)]
     minima = np.all([norm <= n for n in neighbours], axis=0) & (norm < 1.0)
 
+    box = np.log([[amplitudes[0], omegas[0]], [amplitudes[-1], omegas[-1]]])
+
     def residual(z: np.ndarray) -> list[float]:
-        value = complex(describing_function.gain(math.exp(z[0]))) * evaluate(loop, math.exp(z[1]))[0]
+        a, omega = np.exp(np.clip(z, box[0], box[1]))  # the solver may step outside the scanned box
+        value = complex(describing_function.gain(a)) * evaluate(loop, omega)[0]
         return [math.log(max(abs(value), 1e-300)), float(np.angle(-value))]
 
     found: list[tuple[float, float]] = []
-    low, high = amplitudes[0], amplitudes[-1]
     for i, j in zip(*np.nonzero(minima)):
         solution = root(residual, [math.log(amplitudes[i]), math.log(omegas[j])], method="hybr",
                         options={"xtol": 1e-13})
-        a, omega = (math.exp(v) for v in solution.x)
-        if not (solution.success and np.max(np.abs(residual(solution.x))) < 1e-9 and low <= a <= high):
+        z = np.clip(solution.x, box[0], box[1])
+        if not (solution.success and np.max(np.abs(residual(z))) < 1e-9):
             continue
+        a, omega = (float(v) for v in np.exp(z))
         if all(not (math.isclose(a, a0, rel_tol=1e-6) and math.isclose(omega, w0, rel_tol=1e-6))
                for a0, w0 in found):
             found.append((a, omega))
