@@ -20,7 +20,7 @@ import control
 import numpy as np
 
 from workbench.analysis.frequency import (
-    GainMargin, PhaseMargin, bandwidth, evaluate, gain_margin, phase_margin, sample_time,
+    GainMargin, PhaseMargin, bandwidth, continuous_poles_and_zeros, evaluate, gain_margin, phase_margin, sample_time,
 )
 from workbench.controllers.blocks import PID
 from workbench.controllers.servo_controller import ServoController
@@ -145,14 +145,16 @@ class LoopAnalysis:
 
 
 def velocity_constant(loop: control.StateSpace) -> float:
-    """``K_v = lim_{s→0} s·L(s)`` of a type-1 loop, evaluated far below every pole, 1/s."""
-    poles = np.abs(loop.poles())
-    dt = sample_time(loop)
-    if dt:
-        poles = np.abs(np.log(loop.poles()[np.abs(loop.poles()) > 0].astype(complex)) / dt)
-    scale = poles[poles > 1e-9 * max(poles.max(), 1.0)].min()
-    omega = 1e-7 * scale
-    return float(abs(1j * omega * evaluate(loop, omega)[0]))
+    """``K_v = lim_{s→0} s·L(s)``, evaluated far below every pole, 1/s: 0 for a type-0 loop, ``inf`` above type 1."""
+    magnitudes = np.abs(continuous_poles_and_zeros(loop))
+    scale = magnitudes[magnitudes > 1e-9 * max(magnitudes.max(), 1.0)].min()
+    low, lower = 1e-6 * scale, 1e-7 * scale
+    value, smaller = (float(abs(1j * w * evaluate(loop, w)[0])) for w in (low, lower))
+    if smaller > 5 * value:
+        return math.inf
+    if smaller < value / 5:
+        return 0.0
+    return smaller
 
 
 def static_gain(system: control.StateSpace) -> float:

@@ -65,7 +65,7 @@ class DescribingFunction(Protocol):
 
 @dataclass(frozen=True)
 class Saturation:
-    """Symmetric saturation ``y = clip(x, −S, S)`` with unit slope (Rydberg §8.2.1).
+    """Symmetric saturation ``y = clip(x, −S, S)`` with unit slope (Rydberg ch. 8, Fig. 8-3; digest §1.3).
 
     Attributes
     ----------
@@ -106,7 +106,7 @@ class Saturation:
 
 @dataclass(frozen=True)
 class DeadBand:
-    """Symmetric dead band ``y = sign(x)·max(|x| − D, 0)`` with unit slope outside (§8.2.2, Fig. 8-7).
+    """Symmetric dead band ``y = sign(x)·max(|x| − D, 0)`` with unit slope outside (Fig. 8-7; digest §1.4).
 
     Attributes
     ----------
@@ -148,7 +148,7 @@ class DeadBand:
 
 @dataclass(frozen=True)
 class Threshold:
-    """Valve threshold (hysteresis) modelled as backlash: a play operator of total width Δi_TH (§8.2.3, Fig. 8-8).
+    """Valve threshold (hysteresis) modelled as backlash: a play operator of total width Δi_TH (Fig. 8-8; digest §1.5).
 
     The output follows the input with unit slope, lagging by ``b = Δi_TH/2`` on the way up and on
     the way down (:func:`play_operator`); a reversal smaller than Δi_TH leaves the output unchanged.
@@ -200,7 +200,7 @@ class Threshold:
 
 @dataclass(frozen=True)
 class CoulombFriction:
-    """Coulomb plus viscous friction ``F = F_C·sign(v) + B·v`` as a function of velocity (§8.2.4).
+    """Coulomb plus viscous friction ``F = F_C·sign(v) + B·v`` as a function of velocity (digest §1.6).
 
     Attributes
     ----------
@@ -274,7 +274,8 @@ def numerical_describing_function(f: Callable[[np.ndarray], np.ndarray], amplitu
     ``f`` is called once with two periods of ``a·sin θ``, ``samples`` uniform samples per
     period in time order, and must return the output samples; the first period lets a
     hysteretic map (:func:`play_operator`) reach its periodic state, ``b1`` and ``a1`` are
-    means over the second (rectangle rule, exact to O(1/samples²) for a continuous output).
+    means over the second (midpoint rule: error O(1/samples²) for a continuous output and for
+    jumps at the zero crossings of the input, as in Coulomb friction).
 
     Parameters
     ----------
@@ -297,7 +298,7 @@ def numerical_describing_function(f: Callable[[np.ndarray], np.ndarray], amplitu
     (0.4954, 0.0)
     """
     a = float(_amplitudes("numerical_describing_function", amplitude))
-    theta = 2.0 * np.pi * np.arange(2 * samples) / samples
+    theta = 2.0 * np.pi * (np.arange(2 * samples) + 0.5) / samples  # midpoints: no sample on a sign jump at 0, π
     y = np.asarray(f(a * np.sin(theta)), dtype=float)[samples:]
     theta = theta[samples:]
     return complex(2.0 * np.mean(y * np.sin(theta)), 2.0 * np.mean(y * np.cos(theta))) / a
@@ -448,9 +449,9 @@ def predict_limit_cycle(loop: control.StateSpace, describing_function: Describin
 
     Examples
     --------
-    The §8.2.1 position servo ``Kv/(s·(s²/ωh² + 2δh·s/ωh + 1))`` with its velocity command
-    saturated at 0.1 m/s: at ``Kv = 4·δh·ωh`` (6 dB above the stability limit) it oscillates at
-    ωh where ``N(a) = 2·δh·ωh/Kv = 0.5``.
+    The position servo of Figs. 8-4 to 8-6 (digest §1.3.1), ``Kv/(s·(s²/ωh² + 2δh·s/ωh + 1))``
+    with its velocity command saturated at 0.1 m/s: at ``Kv = 4·δh·ωh`` (6 dB above the stability
+    limit) it oscillates at ωh where ``N(a) = 2·δh·ωh/Kv = 0.5``.
 
     >>> omega_h, delta_h = 94.3, 0.127
     >>> s = control.tf("s")

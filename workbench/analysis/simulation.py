@@ -1,0 +1,243 @@
+"""Nonlinear closed-loop simulation of a servo plant with a continuous or sampled controller.
+
+The plant's nonlinear ODE and the controller law are joined in CasADi and integrated with
+CVODES (BDF, tolerances ``rtol``/``atol`` on scaled states):
+
+* continuous controller — one augmented ODE, the integrator restarted at every breakpoint
+  of the reference and disturbance profiles;
+* sampled controller — a zero-order hold: at each sample the controller reads the plant
+  outputs and updates, the plant is integrated over one sample with the current held; the
+  whole rollout is a single CasADi ``mapaccum`` over the samples.
+
+Disturbances (load force) are evaluated continuously for a continuous controller and held
+per sample for a sampled one.
+"""
+
+from __future__ import annotations
+
+from dataclasses import dataclass
+
+import casadi as ca
+import numpy as np
+
+from workbench.analysis.references import Constant, Profile
+from workbench.controllers.protocol import Controller
+from workbench.errors import ParameterError
+from workbench.plants.base import OperatingPoint
+from workbench.plants.servo import ValveControlledServo
+from workbench.plants.validation import require_positive
+
+
+@dataclass(frozen=True)
+class StepMetrics:
+    """Step-response measures of one output (SI units, times in s).
+
+    Attributes
+    ----------
+    rise_time : float
+        10 % → 90 % of the change.
+    overshoot : float
+        Peak beyond the final target, as a fraction of the change (0 if none).
+    settling_time : float
+        Last time the output is outside ±``band`` of the change around the target.
+    steady_state_error : float
+        Target minus the final value.
+    peak : float
+        Extreme value in the direction of the change.
+    """
+
+    rise_time: float
+    overshoot: float
+    settling_time: float
+    steady_state_error: float
+    peak: float
+
+
+@dataclass(frozen=True)
+class TimeResponse:
+    """A simulated closed-loop response.
+
+    Attributes
+    ----------
+    time : ndarray, shape (N,)
+    states : ndarray, shape (N, n)
+        Plant states, named ``state_names``.
+    controller_states : ndarray, shape (N, m)
+    inputs : ndarray, shape (N, 2)
+        Valve current (after saturation) and load force.
+    outputs : ndarray, shape (N, p)
+        Plant outputs, named ``output_names``.
+    reference : ndarray, shape (N,)
+    """
+
+    time: np.ndarray
+    states: np.ndarray
+    controller_states: np.ndarray
+    inputs: np.ndarray
+    outputs: np.ndarray
+    reference: np.ndarray
+    state_names: tuple[str, ...]
+    output_names: tuple[str, ...]
+
+    def output(self, name: str) -> np.ndarray:
+        """One output (or ``current`` / ``load_force``) over time."""
+        if name == "current":
+            return self.inputs[:, 0]
+        if name == "load_force":
+            return self.inputs[:, 1]
+        return self.outputs[:, self.output_names.index(name)]
+
+    def step_metrics(self, initial: float, target: float, output: str = "position", band: float = 0.02) -> StepMetrics:
+        """Rise, overshoot, settling and steady-state error of ``output`` for a step ``initial → target``."""
+        y = self.output(output)
+        change = target - initial
+        if change == 0:
+            raise ValueError("step_metrics needs a non-zero step")
+        progress = (y - initial) / change
+        rise_start = np.argmax(progress >= 0.1)
+        rise_end = np.argmax(progress >= 0.9)
+        rise = self.time[rise_end] - self.time[rise_start] if progress.max() >= 0.9 else np.inf
+        outside = np.nonzero(np.abs(progress - 1.0) > band)[0]
+        settling = self.time[outside[-1] + 1] if outside.size and outside[-1] + 1 < y.size else (
+            np.inf if outside.size else self.time[0])
+        return StepMetrics(
+            rise_time=float(rise), overshoot=float(max(progress.max() - 1.0, 0.0)),
+            settling_time=float(settling), steady_state_error=float(target - y[-1]),
+            peak=float(initial + progress.max() * change),
+        )
+
+
+def _signals(servo: ValveControlledServo, controller: Controller, outputs, reference):
+    values = {name: outputs[servo.output_names.index(name)] for name in controller.signals if name != "reference"}
+    values["reference"] = reference
+    return ca.vertcat(*[values[name] for name in controller.signals])
+
+
+def simulate(
+    servo: ValveControlledServo,
+    controller: Controller,
+    reference: Profile,
+    duration: float,
+    *,
+    load_force: Profile = Constant(0.0),
+    initial: OperatingPoint | None = None,
+    output_interval: float | None = None,
+    rtol: float = 1e-8,
+    atol: float = 1e-10,
+) -> TimeResponse:
+    """Simulate ``controller`` on the nonlinear ``servo`` for ``duration`` seconds.
+
+    Parameters
+    ----------
+    servo : ValveControlledServo
+        Its first input must be the valve current.
+    controller : Controller
+        E.g. :class:`~workbench.controllers.ServoController`.
+    reference : profile
+        Position command, m.
+    duration : float
+        s.
+    load_force : profile
+        External load force, N.
+    initial : OperatingPoint, optional
+        Plant start; default the steady state at the reference's initial value and load.
+    output_interval : float, optional
+        Output spacing for a continuous controller (default duration/1000); a sampled
+        controller reports every sample.
+    rtol, atol : float
+        CVODES tolerances (``atol`` applies to states scaled by the plant's ``state_scale``).
+
+    Returns
+    -------
+    TimeResponse
+    """
+    owner = "simulate"
+    require_positive(owner, "duration", duration, "s")
+    if servo.input_names[0] != "current":
+        raise ParameterError("servo.amplifier_gain", servo.amplifier_gain, "None (the controller drives the current)",
+                             owner)
+    if controller.sampled and controller.sample_time > duration:
+        raise ParameterError("sample_time", controller.sample_time, f"<= the duration {duration:g} s", owner)
+    if initial is None:
+        before = -1e-12  # just before t = 0, so a step at t = 0 starts from its initial value
+        initial = servo.operating_point(position=float(reference.value(before)),
+                                        load_force=float(load_force.value(before)))
+    scale = servo.state_scale
+    n, m = len(servo.state_names), len(controller.state_names)
+    p = controller.parameter_vector
+
+    xs, xc, t = ca.SX.sym("x", n), ca.SX.sym("xc", m), ca.SX.sym("t")
+    x = xs * scale  # integrate scaled plant states
+    force = load_force.value(t)
+    outputs = servo.function(x, ca.vertcat(0.0, force))[1]
+    signals = _signals(servo, controller, outputs, reference.value(t))
+    controller_next, current, _ = controller.function(xc, signals, p)
+    plant_rate = servo.function(x, ca.vertcat(current, force))[0] / scale
+    options = {"abstol": atol, "reltol": rtol, "max_num_steps": 100000}
+    start = np.concatenate([initial.state / scale, np.zeros(m)])
+    if controller.sampled:
+        trajectory, times = _rollout_sampled(servo, controller, reference, load_force, duration, start, options)
+    else:
+        dae = {"t": t, "x": ca.vertcat(xs, xc), "ode": ca.vertcat(plant_rate, controller_next)}
+        trajectory, times = _integrate_continuous(dae, reference, load_force, duration, start, options,
+                                                  output_interval or duration / 1000)
+    return _response(servo, controller, reference, load_force, times, trajectory)
+
+
+def _integrate_continuous(dae, reference, load_force, duration, start, options, interval):
+    times = np.linspace(0.0, duration, int(round(duration / interval)) + 1)
+    cuts = sorted({0.0, duration, *[b for b in (*reference.breakpoints, *load_force.breakpoints) if 0 < b < duration]})
+    grid = np.unique(np.concatenate([times, cuts]))
+    states, state = [start], start
+    for low, high in zip(cuts[:-1], cuts[1:]):
+        segment = grid[(grid > low) & (grid <= high)]
+        integrator = ca.integrator("segment", "cvodes", dae, low, segment, options)
+        result = np.asarray(integrator(x0=state)["xf"])
+        states.extend(result.T)
+        state = result[:, -1]
+    return np.array(states), grid
+
+
+def _rollout_sampled(servo, controller, reference, load_force, duration, start, options):
+    step = controller.sample_time
+    count = int(np.floor(duration / step + 1e-9))
+    n = len(servo.state_names)
+    scale = servo.state_scale
+    xs, xc, u = ca.SX.sym("x", n), ca.SX.sym("xc", len(controller.state_names)), ca.SX.sym("u", 2)
+    flow = ca.integrator("hold", "cvodes", {"x": xs, "p": u, "ode": servo.function(xs * scale, u)[0] / scale},
+                         0.0, step, options)
+    augmented, time = ca.MX.sym("z", start.size), ca.MX.sym("t")
+    plant, ctrl = augmented[:n], augmented[n:]
+    force = load_force.value(time)
+    outputs = servo.function(plant * scale, ca.vertcat(0.0, force))[1]
+    signals = _signals(servo, controller, outputs, reference.value(time))
+    ctrl_next, current, _ = controller.function(ctrl, signals, controller.parameter_vector)
+    plant_next = flow(x0=plant, p=ca.vertcat(current, force))["xf"]
+    one = ca.Function("sample", [augmented, time], [ca.vertcat(plant_next, ctrl_next)])
+    rollout = one.mapaccum("rollout", count)
+    times = np.arange(count + 1) * step
+    result = np.asarray(rollout(start, times[:-1].reshape(1, -1)))
+    return np.vstack([start, result.T]), times
+
+
+def _response(servo, controller, reference, load_force, times, trajectory) -> TimeResponse:
+    n = len(servo.state_names)
+    scale = servo.state_scale
+    states = trajectory[:, :n] * scale
+    ctrl_states = trajectory[:, n:]
+    p = controller.parameter_vector
+    currents, forces, outputs, refs = [], [], [], []
+    for k, time in enumerate(times):
+        force, ref = float(load_force.value(time)), float(reference.value(time))
+        y = servo.outputs(states[k], [0.0, force])
+        signals = [ref if name == "reference" else y[servo.output_names.index(name)] for name in controller.signals]
+        current = float(controller.function(ctrl_states[k], signals, p)[1])
+        currents.append(current)
+        forces.append(force)
+        refs.append(ref)
+        outputs.append(servo.outputs(states[k], [current, force]))
+    return TimeResponse(
+        time=np.asarray(times), states=states, controller_states=ctrl_states,
+        inputs=np.column_stack([currents, forces]), outputs=np.array(outputs), reference=np.array(refs),
+        state_names=servo.state_names, output_names=servo.output_names,
+    )
