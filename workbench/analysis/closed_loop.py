@@ -168,6 +168,16 @@ def static_gain(system: control.StateSpace) -> float:
         return math.inf
 
 
+def static_stiffness(compliance: control.StateSpace) -> float:
+    """``−1/G(0)`` of the compliance ``Xp/F_L``, N/m; ``inf`` when ``G`` has a zero at the origin (integral action)."""
+    magnitudes = np.abs(continuous_poles_and_zeros(compliance))
+    scale = magnitudes[magnitudes > 1e-9 * max(magnitudes.max(), 1.0)].min()
+    low, lower = (abs(evaluate(compliance, w)[0]) for w in (1e-6 * scale, 1e-7 * scale))
+    if lower < low / 5:
+        return math.inf
+    return -1.0 / static_gain(compliance)
+
+
 def stabilised_mode(servo: ValveControlledServo, controller: ServoController, point: OperatingPoint) -> tuple[float, float]:
     """ωh′, δh′: the hydraulic pole pair with the stabilising feedbacks closed, position loop open, valve static."""
     static = replace(servo, valve=replace(servo.valve, dynamics=StaticValve()))
@@ -195,13 +205,12 @@ def analyse_loop(servo: ValveControlledServo, controller: ServoController, point
     valve_loop = loop.open_loop
     poles = loop.system.poles()
     stable = bool(np.all(np.abs(poles) < 1.0)) if sample_time(loop.plant) else bool(np.all(poles.real < 0))
-    compliance = static_gain(loop.channel("position", "load_force"))
     omega_h, delta_h = stabilised_mode(servo, controller, point)
     return LoopAnalysis(
         K_v=velocity_constant(loop.broken_at("position_feedback")),
         gain_margin=gain_margin(valve_loop),
         phase_margin=phase_margin(valve_loop),
         bandwidth=bandwidth(loop.channel("position", "reference")),
-        static_stiffness=-1.0 / compliance if compliance != 0 else math.inf,
+        static_stiffness=static_stiffness(loop.channel("position", "load_force")),
         omega_h=omega_h, delta_h=delta_h, stable=stable, loop=loop,
     )

@@ -21,13 +21,14 @@ from __future__ import annotations
 
 import math
 from dataclasses import dataclass
-from typing import Callable, Protocol
+from collections.abc import Callable
+from typing import Protocol
 
 import control
 import numpy as np
 from scipy.optimize import brentq, root
 
-from workbench.analysis.frequency import _refined_roots, evaluate, frequency_grid
+from workbench.analysis.frequency import _refined_roots, evaluate, frequency_grid, sample_time
 from workbench.errors import ParameterError
 from workbench.plants.validation import require_non_negative, require_positive
 
@@ -58,9 +59,9 @@ def _saturation_gain(ratio: np.ndarray) -> np.ndarray:
 
 
 class DescribingFunction(Protocol):
-    """Anything with a first-harmonic gain ``gain(amplitude) -> complex``."""
+    """Anything with a first-harmonic gain ``gain(amplitude) -> complex``, vectorised over arrays."""
 
-    def gain(self, amplitude): ...
+    def gain(self, amplitude) -> complex | np.ndarray: ...
 
 
 @dataclass(frozen=True)
@@ -324,10 +325,11 @@ class LimitCycle:
 
 
 def _unstable_roots(loop: control.StateSpace, gain: complex) -> int:
-    """Number of roots of ``1 + gain·L(s) = 0`` in the open right half-plane."""
+    """Number of roots of ``1 + gain·L = 0`` in the open right half-plane (outside the unit circle if sampled)."""
     a, b, c, d = (np.asarray(m, dtype=float) for m in (loop.A, loop.B, loop.C, loop.D))
-    closed = a - gain / (1.0 + gain * d[0, 0]) * (b @ c)
-    poles = np.linalg.eigvals(closed)
+    poles = np.linalg.eigvals(a - gain / (1.0 + gain * d[0, 0]) * (b @ c))
+    if sample_time(loop):
+        return int(np.sum(np.abs(poles) > 1.0 + 1e-9))
     scale = max(1.0, float(np.max(np.abs(poles)))) if poles.size else 1.0
     return int(np.sum(poles.real > 1e-9 * scale))
 
@@ -359,10 +361,11 @@ def _real_intersections(loop: control.StateSpace, describing_function: Describin
 
 def _complex_intersections(loop: control.StateSpace, describing_function: DescribingFunction,
                            amplitudes: np.ndarray) -> list[tuple[float, float]]:
-    """(a, ω) with ``N(a)·L(jω) = −1`` for a complex N, by Newton in (log a, log ω) from a grid scan.
+    """(a, ω) with ``N(a)·L(jω) = −1`` for a complex N, solved in (log a, log ω) from a grid scan.
 
     The residual is ``[ln|N·L|, ∠(−N·L)]`` (zero at a solution, smooth near it); every local
-    minimum of its norm on the (amplitude × frequency) grid below 1 starts a solve.
+    minimum of its norm on the (amplitude × frequency) grid below 1 starts a solve by Powell's
+    hybrid method (MINPACK ``hybrd``, as ``fsolve``); converged, distinct solutions are kept.
     """
     omegas = frequency_grid(loop)
     product = np.outer(describing_function.gain(amplitudes), evaluate(loop, omegas))
@@ -409,15 +412,16 @@ def predict_limit_cycles(loop: control.StateSpace, describing_function: Describi
     quasi-linear loop ``1 + N(a·(1 + ε))·L(s)`` has fewer right-half-plane roots than
     ``1 + N(a·(1 − ε))·L(s)`` (ε = :data:`STABILITY_STEP`). By the argument principle this is
     the Nyquist statement: moving along −1/N(a) with increasing amplitude, the point leaves the
-    region encircled by L(jω), so a larger oscillation decays and a smaller one grows. For a
-    real N > 0 at a phase crossover of a loop such as (8-4)'s, it means ``N(a)·|L(jω180)|``
-    falls through 1 as a grows.
+    region encircled by L(jω), so a larger oscillation decays and a smaller one grows. For the
+    servo of digest §1.3.1 (−1/N on the negative real axis, the segment between L(jωh) and 0
+    encircled) it means that ``N(a)·|L(jωh)|`` falls through 1 as a grows.
 
     Parameters
     ----------
     loop : control.StateSpace
         SISO linear part L(s), the loop broken at the nonlinearity with its gain replaced by 1
         (negative feedback; output in the unit of the nonlinearity's input per unit of its output).
+        A sampled loop is evaluated at ``z = exp(jω·Ts)`` and judged against the unit circle.
     describing_function : DescribingFunction
         The nonlinearity, e.g. :class:`Saturation` or :class:`Threshold`.
     amplitude_range : (float, float)
@@ -428,6 +432,8 @@ def predict_limit_cycles(loop: control.StateSpace, describing_function: Describi
     tuple of LimitCycle
         Sorted by amplitude; empty if −1/N(a) and L(jω) do not intersect.
     """
+    if loop.ninputs != 1 or loop.noutputs != 1:
+        raise ParameterError("loop", f"{loop.noutputs}x{loop.ninputs} system", "a SISO control.StateSpace")
     low, high = amplitude_range
     require_positive("predict_limit_cycles", "amplitude_range[0]", low, "(unit of the signal)")
     require_positive("predict_limit_cycles", "amplitude_range[1]", high, "(unit of the signal)")
