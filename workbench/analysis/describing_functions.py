@@ -14,7 +14,9 @@ nonlinearity's input.
 Every DF class has ``gain(amplitude) -> complex``, vectorised over numpy arrays of amplitudes;
 the amplitude is in the unit of the nonlinearity's input signal (A for a valve current, m/s
 for a velocity). :func:`numerical_describing_function` computes the DF of any static or
-hysteretic map by Fourier analysis and checks the closed forms.
+hysteretic map by Fourier analysis and checks the closed forms. :func:`predict_limit_cycles`
+returns every intersection of L(jω) with −1/N(a) and its stability, :func:`predict_limit_cycle`
+the stable one.
 """
 
 from __future__ import annotations
