@@ -221,23 +221,18 @@ def _rollout_sampled(servo, controller, reference, load_force, duration, start, 
 
 
 def _response(servo, controller, reference, load_force, times, trajectory) -> TimeResponse:
+    """Outputs, current and profiles along a trajectory, evaluated in one mapped CasADi call."""
     n = len(servo.state_names)
     scale = servo.state_scale
     states = trajectory[:, :n] * scale
-    ctrl_states = trajectory[:, n:]
-    p = controller.parameter_vector
-    currents, forces, outputs, refs = [], [], [], []
-    for k, time in enumerate(times):
-        force, ref = float(load_force.value(time)), float(reference.value(time))
-        y = servo.outputs(states[k], [0.0, force])
-        signals = [ref if name == "reference" else y[servo.output_names.index(name)] for name in controller.signals]
-        current = float(controller.function(ctrl_states[k], signals, p)[1])
-        currents.append(current)
-        forces.append(force)
-        refs.append(ref)
-        outputs.append(servo.outputs(states[k], [current, force]))
+    x, xc, t = ca.SX.sym("x", n), ca.SX.sym("xc", len(controller.state_names)), ca.SX.sym("t")
+    force, ref = load_force.value(t), reference.value(t)
+    measured = servo.function(x, ca.vertcat(0.0, force))[1]
+    current = controller.function(xc, _signals(servo, controller, measured, ref), controller.parameter_vector)[1]
+    outputs = servo.function(x, ca.vertcat(current, force))[1]
+    evaluate = ca.Function("along", [x, xc, t], [ca.vertcat(current, force, ref), outputs]).map(len(times))
+    signals, outputs = (np.asarray(v).T for v in evaluate(states.T, trajectory[:, n:].T, np.reshape(times, (1, -1))))
     return TimeResponse(
-        time=np.asarray(times), states=states, controller_states=ctrl_states,
-        inputs=np.column_stack([currents, forces]), outputs=np.array(outputs), reference=np.array(refs),
-        state_names=servo.state_names, output_names=servo.output_names,
+        time=np.asarray(times), states=states, controller_states=trajectory[:, n:], inputs=signals[:, :2],
+        outputs=outputs, reference=signals[:, 2], state_names=servo.state_names, output_names=servo.output_names,
     )
