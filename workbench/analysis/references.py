@@ -27,20 +27,24 @@ class Constant:
         return self.level + 0.0 * time
 
 
+class _Onset:
+    """Mixin of profiles that hold ``initial`` until ``time`` (s) and then change."""
+
+    def __post_init__(self) -> None:
+        require_non_negative(type(self).__name__, "time", self.time, "s")
+
+    @property
+    def breakpoints(self) -> tuple[float, ...]:
+        return (self.time,) if self.time > 0 else ()
+
+
 @dataclass(frozen=True)
-class Step:
+class Step(_Onset):
     """``initial`` before ``time``, ``initial + amplitude`` from ``time`` on."""
 
     amplitude: float
     time: float = 0.0
     initial: float = 0.0
-
-    def __post_init__(self) -> None:
-        require_non_negative("Step", "time", self.time, "s")
-
-    @property
-    def breakpoints(self) -> tuple[float, ...]:
-        return (self.time,) if self.time > 0 else ()
 
     def value(self, time):
         if isinstance(time, (ca.SX, ca.MX)):
@@ -49,19 +53,12 @@ class Step:
 
 
 @dataclass(frozen=True)
-class Ramp:
+class Ramp(_Onset):
     """``initial + slope·(t − time)`` after ``time`` (slope in unit/s)."""
 
     slope: float
     time: float = 0.0
     initial: float = 0.0
-
-    def __post_init__(self) -> None:
-        require_non_negative("Ramp", "time", self.time, "s")
-
-    @property
-    def breakpoints(self) -> tuple[float, ...]:
-        return (self.time,) if self.time > 0 else ()
 
     def value(self, time):
         return self.initial + self.slope * ca.fmax(time - self.time, 0.0)

@@ -194,18 +194,14 @@ class AccelerationFeedForward(LinearElement):
 
 
 @dataclass(frozen=True, kw_only=True)
-class VelocityFeedback(LinearElement):
-    """Negative velocity feedback ``u = −gain·v`` (Rydberg §7.4; ``gain = Ksa·Kfv``, A·s/m)."""
+class SignalFeedback(LinearElement):
+    """Negative proportional feedback of one measured signal, ``u = −gain·signal``; use a subclass."""
 
     gain: float
     bounds: Mapping[str, tuple[float, float]] = field(default_factory=dict)
-    name: str = "velocity_feedback"
-
-    signals: ClassVar[tuple[str, ...]] = ("velocity",)
-    parameter_units: ClassVar[dict[str, str]] = {"gain": "A*s/m"}
 
     def __post_init__(self) -> None:
-        require_non_negative(type(self).__name__, "gain", self.gain, "A*s/m")
+        require_non_negative(type(self).__name__, "gain", self.gain, self.parameter_units["gain"])
         self._check_bounds()
 
     def matrices(self, values):
@@ -213,22 +209,23 @@ class VelocityFeedback(LinearElement):
 
 
 @dataclass(frozen=True, kw_only=True)
-class AccelerationFeedback(LinearElement):
+class VelocityFeedback(SignalFeedback):
+    """Negative velocity feedback ``u = −gain·v`` (Rydberg §7.4; ``gain = Ksa·Kfv``, A·s/m)."""
+
+    name: str = "velocity_feedback"
+
+    signals: ClassVar[tuple[str, ...]] = ("velocity",)
+    parameter_units: ClassVar[dict[str, str]] = {"gain": "A*s/m"}
+
+
+@dataclass(frozen=True, kw_only=True)
+class AccelerationFeedback(SignalFeedback):
     """Negative acceleration feedback ``u = −gain·a`` (Rydberg §7.3, §7.9.1; ``gain = Ksa·Kac``, A·s²/m)."""
 
-    gain: float
-    bounds: Mapping[str, tuple[float, float]] = field(default_factory=dict)
     name: str = "acceleration_feedback"
 
     signals: ClassVar[tuple[str, ...]] = ("acceleration",)
     parameter_units: ClassVar[dict[str, str]] = {"gain": "A*s^2/m"}
-
-    def __post_init__(self) -> None:
-        require_non_negative(type(self).__name__, "gain", self.gain, "A*s^2/m")
-        self._check_bounds()
-
-    def matrices(self, values):
-        return StateSpaceMatrices([], [], [], [[-values["gain"]]])
 
 
 @dataclass(frozen=True, kw_only=True)
