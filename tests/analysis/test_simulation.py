@@ -141,3 +141,15 @@ def test_profiles_on_numbers():
     assert float(profile.value(10.0)) == pytest.approx(0.2)
     triangular = TrapezoidalProfile(distance=0.01, max_velocity=1.0, max_acceleration=1.0)
     assert triangular.peak_velocity == pytest.approx(0.1)
+
+
+def test_sampled_pi_with_clamping_leaves_saturation_without_a_bump(appendix1_servo):
+    """Bumpless: after the current leaves its ±iN limit, successive 1 kHz samples change by < 2 % of iN."""
+    controller = ServoController(pid=PID(kp=APPENDIX1_KP, ki=2.0), output_limits=(-0.05, 0.05),
+                                 anti_windup="clamping", sample_time=1e-3)
+    response = simulate(appendix1_servo, controller, Step(0.4, initial=0.3), 1.5)
+    current = response.output("current")
+    saturated = np.nonzero(np.abs(current) >= 0.05 - 1e-12)[0]
+    assert saturated.size > 100  # the step saturates the valve for a while
+    after = current[saturated[-1]:]
+    assert np.max(np.abs(np.diff(after))) < 0.02 * 0.05
