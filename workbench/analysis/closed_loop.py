@@ -14,7 +14,7 @@ Named loop-breaking points:
 from __future__ import annotations
 
 import math
-from dataclasses import dataclass, replace
+from dataclasses import dataclass, field, replace
 
 import control
 import numpy as np
@@ -133,7 +133,7 @@ class LoopAnalysis:
     omega_h: float
     delta_h: float
     stable: bool
-    loop: ClosedLoop
+    loop: ClosedLoop = field(repr=False)
 
     def dynamic_stiffness(self, omega) -> np.ndarray:
         """|ΔF_L/ΔXp|(jω) with the loop closed, N/m."""
