@@ -1,0 +1,153 @@
+"""The servo loop as CasADi expressions of the controller parameters (the tuner's model).
+
+The plant enters numerically (its linearization at a scenario's operating point); the controller
+enters through its law evaluated on symbolic parameter values, so every loop quantity below is an
+exact, differentiable function of the parameters. CasADi has no complex type: a frequency
+response ``G(jω) = C·(jωI − A)⁻¹·B + D`` is computed from the real 2n-by-2n system
+``[[−A, −ωI], [ωI, −A]]·[xr; xi] = [B; 0]`` and returned as (real, imaginary) parts.
+"""
+
+from __future__ import annotations
+
+from dataclasses import dataclass
+
+import casadi as ca
+import control
+import numpy as np
+from scipy.linalg import matrix_balance
+
+from workbench.analysis.closed_loop import siso
+from workbench.analysis.frequency import evaluate
+from workbench.controllers.protocol import Controller
+
+
+def response(a, b, c, d, omega) -> tuple:
+    """(Re, Im) of ``C·(jωI − A)⁻¹·B + D`` for SISO ``(A, B, C, D)`` (numeric or symbolic), ``omega`` a scalar."""
+    n = a.shape[0]
+    if n == 0:
+        return d[0, 0], 0.0 * omega
+    eye = ca.DM.eye(n)
+    system = ca.vertcat(ca.horzcat(-a, -omega * eye), ca.horzcat(omega * eye, -a))
+    solution = ca.solve(system, ca.vertcat(b, ca.DM.zeros(n, 1)))
+    real, imag = c @ solution[:n] + d, c @ solution[n:]
+    return real[0, 0], imag[0, 0]
+
+
+def _balanced(a, b, c, d, at: ca.Function):
+    """Similarity-scale (A, B, C, D) by the balancing of A evaluated at the reference parameters."""
+    _, (scaling, _) = matrix_balance(np.asarray(at(), dtype=float), permute=False, separate=True)
+    left, right = ca.DM(np.diag(1.0 / scaling)), ca.DM(np.diag(scaling))
+    return left @ a @ right, left @ b, c @ right, d
+
+
+def _multiply(x, y):
+    return x[0] * y[0] - x[1] * y[1], x[0] * y[1] + x[1] * y[0]
+
+
+def _divide(x, y):
+    norm = y[0] ** 2 + y[1] ** 2
+    return (x[0] * y[0] + x[1] * y[1]) / norm, (x[1] * y[0] - x[0] * y[1]) / norm
+
+
+@dataclass(frozen=True)
+class SymbolicLoop:
+    """One scenario's loop as CasADi expressions of the controller parameters ``p``.
+
+    The plant's frequency responses are exact complex numbers (numpy); the controller's are
+    symbolic; they combine by complex arithmetic on (real, imaginary) pairs:
+    ``L = −Σ K_j·P_j`` (loop broken at the valve input), ``T = P_x·K_r/(1 + L)``.
+    The DC compliance uses the closed-loop state space, balanced at the reference parameters.
+    """
+
+    plant: control.StateSpace
+    signals: tuple[str, ...]
+    controller_matrices: tuple
+    compliance: tuple
+
+    def _plant(self, output: str, input: str, omega: float) -> tuple[float, float]:
+        value = evaluate(siso(self.plant, output, input), omega)[0]
+        return float(value.real), float(value.imag)
+
+    def _controller(self, signal: str, omega: float):
+        a, b, c, d = self.controller_matrices
+        k = self.signals.index(signal)
+        return response(a, b[:, k], c, d[:, k], omega)
+
+    def open_loop_response(self, omega: float):
+        """(Re, Im) of L(jω)."""
+        total = (0.0, 0.0)
+        for signal in self.signals:
+            if signal == "reference":
+                continue
+            term = _multiply(self._controller(signal, omega), self._plant(signal, "current", omega))
+            total = (total[0] - term[0], total[1] - term[1])
+        return total
+
+    def tracking_response(self, omega: float):
+        """(Re, Im) of the position/reference closed loop T(jω)."""
+        loop = self.open_loop_response(omega)
+        forward = _multiply(self._plant("position", "current", omega), self._controller("reference", omega))
+        return _divide(forward, (1.0 + loop[0], loop[1]))
+
+    def sensitivity_denominator(self, omega: float):
+        """(Re, Im) of 1 + L(jω)."""
+        loop = self.open_loop_response(omega)
+        return 1.0 + loop[0], loop[1]
+
+    def static_compliance(self):
+        """Closed-loop DC compliance Xp/F_L (m/N; negative: the servo pushes back)."""
+        a, b, c, d = self.compliance
+        return (d - c @ ca.solve(a, b))[0, 0]
+
+
+def _controller_matrices(controller: Controller, p: ca.SX):
+    """Symbolic (Ac, Bc, Cc, Dc) of the linear controller at parameter values ``p`` (continuous time)."""
+    x = ca.SX.sym("xc", len(controller.state_names))
+    s = ca.SX.sym("s", len(controller.signals))
+    values = {param.name: p[k] for k, param in enumerate(controller.parameters)}
+    nxt, _, command = controller.law(x, s, values)
+    zero_x, zero_s = ca.DM.zeros(x.shape[0]), ca.DM.zeros(s.shape[0])
+    return tuple(ca.substitute(ca.jacobian(expr, var), ca.vertcat(x, s), ca.vertcat(zero_x, zero_s))
+                 for expr, var in ((nxt, x), (nxt, s), (command, x), (command, s)))
+
+
+def symbolic_loop(plant: control.StateSpace, controller: Controller, p: ca.SX, reference: np.ndarray) -> SymbolicLoop:
+    """Build the :class:`SymbolicLoop` of ``controller`` around the linear ``plant``.
+
+    Parameters
+    ----------
+    plant : control.StateSpace
+        Continuous plant with inputs ``current`` (and optionally ``load_force``) and named outputs
+        including ``position`` and every measured signal of the controller.
+    controller : Controller
+        A continuous controller (the tuner designs in continuous time).
+    p : casadi.SX
+        Symbolic parameter vector.
+    reference : ndarray
+        Parameter values at which the closed loop is balanced for the DC solve.
+    """
+    if controller.sampled:
+        raise ValueError("the symbolic loop is continuous; tune a continuous controller and sample it afterwards")
+    ac, bc, cc, dc = _controller_matrices(controller, p)
+    outputs, inputs = list(plant.output_labels), list(plant.input_labels)
+    a, b, c, d = (ca.DM(np.asarray(m, dtype=float)) for m in (plant.A, plant.B, plant.C, plant.D))
+    b_current = b[:, inputs.index("current")]
+    b_force = b[:, inputs.index("load_force")] if "load_force" in inputs else ca.DM.zeros(a.shape[0], 1)
+    d_force = d[:, inputs.index("load_force")] if "load_force" in inputs else ca.DM.zeros(d.shape[0], 1)
+    measured = [name for name in controller.signals if name != "reference"]
+    c_m = ca.vertcat(*[c[outputs.index(name), :] for name in measured])
+    d_mf = ca.vertcat(*[d_force[outputs.index(name)] for name in measured])
+    if any(float(d[outputs.index(name), inputs.index("current")]) != 0 for name in measured):
+        raise ValueError("measured signals with direct feed-through from the valve current form an algebraic loop")
+    meas = [controller.signals.index(name) for name in measured]
+    bc_m = ca.horzcat(*[bc[:, k] for k in meas])
+    dc_m = ca.horzcat(*[dc[:, k] for k in meas])
+    n, m = a.shape[0], ac.shape[0]
+    position = outputs.index("position")
+    a_closed = ca.vertcat(ca.horzcat(a + b_current @ dc_m @ c_m, b_current @ cc), ca.horzcat(bc_m @ c_m, ac))
+    force_b = ca.vertcat(b_force + b_current @ dc_m @ d_mf, bc_m @ d_mf)
+    c_position = ca.horzcat(c[position, :], ca.SX(1, m))
+    at = ca.Function("at_reference", [p], [a_closed])
+    compliance = _balanced(a_closed, force_b, c_position, d_force[position], lambda: at(reference))
+    return SymbolicLoop(plant=plant, signals=tuple(controller.signals), controller_matrices=(ac, bc, cc, dc),
+                        compliance=compliance)
