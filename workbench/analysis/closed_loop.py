@@ -23,6 +23,7 @@ from workbench.analysis.frequency import (
     GainMargin, PhaseMargin, bandwidth, continuous_poles_and_zeros, evaluate, gain_margin, phase_margin, sample_time,
 )
 from workbench.controllers.blocks import PID
+from workbench.controllers.protocol import Controller
 from workbench.controllers.servo_controller import ServoController
 from workbench.plants.base import OperatingPoint
 from workbench.plants.modes import pole_pair_near
@@ -92,7 +93,7 @@ class ClosedLoop:
         raise ValueError(f"unknown loop-breaking point {at!r}; use 'valve_input' or 'position_feedback'")
 
 
-def closed_loop(servo: ValveControlledServo, controller: ServoController, point: OperatingPoint) -> ClosedLoop:
+def closed_loop(servo: ValveControlledServo, controller: Controller, point: OperatingPoint) -> ClosedLoop:
     """Connect ``controller`` to ``servo`` linearized at ``point``."""
     plant = servo.linearize(point)
     if servo.input_names[0] != "current":
@@ -119,7 +120,8 @@ class LoopAnalysis:
         ``−ΔF_L/ΔXp`` at DC, N/m (``inf`` with integral action).
     omega_h, delta_h : float
         The hydraulic mode with the stabilising feedbacks closed and the position loop open
-        (ωh′, δh′ of Rydberg §7.4, §7.9.1), valve taken static.
+        (ωh′, δh′ of Rydberg §7.4, §7.9.1), valve taken static; ``nan`` for controllers that are
+        not a :class:`~workbench.controllers.ServoController` (no separate position loop).
     stable : bool
         All closed-loop poles in the open left half-plane (inside the unit circle if sampled).
     loop : ClosedLoop
@@ -194,7 +196,7 @@ def stabilised_mode(servo: ValveControlledServo, controller: ServoController, po
     return pole_pair_near(poles, spring)
 
 
-def analyse_loop(servo: ValveControlledServo, controller: ServoController, point: OperatingPoint) -> LoopAnalysis:
+def analyse_loop(servo: ValveControlledServo, controller: Controller, point: OperatingPoint) -> LoopAnalysis:
     """Margins, loop gain, bandwidth, stiffness and the stabilised hydraulic mode of a servo loop.
 
     Examples
@@ -205,7 +207,8 @@ def analyse_loop(servo: ValveControlledServo, controller: ServoController, point
     valve_loop = loop.open_loop
     poles = loop.system.poles()
     stable = bool(np.all(np.abs(poles) < 1.0)) if sample_time(loop.plant) else bool(np.all(poles.real < 0))
-    omega_h, delta_h = stabilised_mode(servo, controller, point)
+    omega_h, delta_h = (stabilised_mode(servo, controller, point) if isinstance(controller, ServoController)
+                        else (math.nan, math.nan))
     return LoopAnalysis(
         K_v=velocity_constant(loop.broken_at("position_feedback")),
         gain_margin=gain_margin(valve_loop),

@@ -203,7 +203,7 @@ def _rollout_sampled(servo, controller, reference, load_force, duration, start, 
     count = int(np.floor(duration / step + 1e-9))
     n = len(servo.state_names)
     scale = servo.state_scale
-    xs, xc, u = ca.SX.sym("x", n), ca.SX.sym("xc", len(controller.state_names)), ca.SX.sym("u", 2)
+    xs, u = ca.SX.sym("x", n), ca.SX.sym("u", 2)
     flow = ca.integrator("hold", "cvodes", {"x": xs, "p": u, "ode": servo.function(xs * scale, u)[0] / scale},
                          0.0, step, options)
     augmented, time = ca.MX.sym("z", start.size), ca.MX.sym("t")

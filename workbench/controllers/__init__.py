@@ -6,8 +6,10 @@ from workbench.controllers.blocks import (
 )
 from workbench.controllers.parameters import Parameter
 from workbench.controllers.servo_controller import ServoController
+from workbench.controllers.state_feedback import ObserverWeights, StateFeedbackController
 
 __all__ = [
     "PID", "SIGNALS", "AccelerationFeedForward", "AccelerationFeedback", "LinearElement", "Parameter", "PreFilter",
-    "PressureFeedback", "ServoController", "VelocityFeedForward", "VelocityFeedback",
+    "ObserverWeights", "PressureFeedback", "ServoController", "StateFeedbackController", "VelocityFeedForward",
+    "VelocityFeedback",
 ]

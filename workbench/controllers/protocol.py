@@ -47,3 +47,21 @@ class Controller(Protocol):
     def with_values(self, values) -> "Controller": ...
 
     def to_statespace(self) -> control.StateSpace: ...
+
+
+def saturate(command, limits: tuple[float, float] | None):
+    """``command`` clipped to ``limits`` (lower, upper) with CasADi ``fmin``/``fmax``; unchanged without limits."""
+    if limits is None:
+        return command
+    lower, upper = limits
+    return ca.fmin(ca.fmax(command, lower), upper)
+
+
+def linearized_law(x: ca.SX, s: ca.SX, rate, command, signals, state_names, sample_time: float | None):
+    """The linear controller ``(rate or next state, command)`` of a law in ``(x, s)``, as a named StateSpace."""
+    jacobians = ca.Function("linear_law", [x, s], [ca.jacobian(rate, x), ca.jacobian(rate, s),
+                                                   ca.jacobian(command, x), ca.jacobian(command, s)])
+    n, m = x.shape[0], s.shape[0]
+    a, b, c, d = (np.asarray(matrix, dtype=float) for matrix in jacobians(np.zeros(n), np.zeros(m)))
+    return control.ss(a.reshape(n, n), b.reshape(n, m), c.reshape(1, n), d.reshape(1, m), dt=sample_time or 0,
+                      inputs=list(signals), outputs=["current"], states=list(state_names) or None)

@@ -12,7 +12,7 @@ from __future__ import annotations
 
 import functools
 import math
-from dataclasses import dataclass, field, replace
+from dataclasses import dataclass, replace
 from typing import Mapping
 
 import casadi as ca
@@ -21,6 +21,7 @@ import numpy as np
 
 from workbench.controllers.blocks import PID, SIGNALS, LinearElement, PreFilter, StateSpaceMatrices
 from workbench.controllers.parameters import Parameter
+from workbench.controllers.protocol import linearized_law, saturate
 from workbench.errors import ParameterError
 from workbench.plants.validation import require_positive
 
@@ -181,7 +182,7 @@ class ServoController:
         """
         signal = {name: signals[k] for k, name in enumerate(self.signals)}
         offset = 0
-        pieces, outputs = [], []
+        pieces = []
         reference = signal["reference"]
 
         def run(element, inputs):
@@ -212,30 +213,24 @@ class ServoController:
             unsaturated = unsaturated + run(element, [signal[name] for name in element.signals])
 
         if not self.pid.has_integral:
-            return ca.vertcat(*pieces), self._saturate(unsaturated), unsaturated
+            return ca.vertcat(*pieces), saturate(unsaturated, self.output_limits), unsaturated
         integral, error, ki = state[offset], reference - position, values["pid.ki"]
         step = self.sample_time if self.sampled else 0.0
         share = 0.5 if self.discretization == "tustin" else 1.0
         candidate = unsaturated + integral + share * step * ki * error
-        current = self._saturate(candidate)
+        current = saturate(candidate, self.output_limits)
         rate = ki * error
         if self.output_limits is not None and self.anti_windup == "clamping":
             lower, upper = self.output_limits
             pushing = ca.logic_or(ca.logic_and(candidate > upper, error > 0), ca.logic_and(candidate < lower, error < 0))
             rate = ca.if_else(pushing, 0.0, rate)
             candidate = unsaturated + integral + share * step * rate
-            current = self._saturate(candidate)
+            current = saturate(candidate, self.output_limits)
         elif self.output_limits is not None and self.anti_windup == "back-calculation":
             tracking = self.tracking_time if self.tracking_time is not None else self.integral_time
             rate = rate + (current - candidate) / tracking
         pieces.append(integral + step * rate if self.sampled else rate)
         return ca.vertcat(*pieces), current, candidate
-
-    def _saturate(self, command):
-        if self.output_limits is None:
-            return command
-        lower, upper = self.output_limits
-        return ca.fmin(ca.fmax(command, lower), upper)
 
     @functools.cached_property
     def function(self) -> ca.Function:
@@ -259,10 +254,4 @@ class ServoController:
         x = ca.SX.sym("x", len(self.state_names))
         s = ca.SX.sym("s", len(self.signals))
         nxt, _, command = self.law(x, s, self.values())
-        jacobians = ca.Function("linear_controller", [x, s], [ca.jacobian(nxt, x), ca.jacobian(nxt, s), ca.jacobian(command, x),
-                                          ca.jacobian(command, s)])
-        a, b, c, d = (np.asarray(m, dtype=float) for m in jacobians(np.zeros(x.shape[0]), np.zeros(s.shape[0])))
-        n, m = len(self.state_names), len(self.signals)
-        return control.ss(a.reshape(n, n), b.reshape(n, m), c.reshape(1, n), d.reshape(1, m),
-                          dt=self.sample_time or 0, inputs=list(self.signals), outputs=["current"],
-                          states=list(self.state_names) or None)
+        return linearized_law(x, s, nxt, command, self.signals, self.state_names, self.sample_time)

@@ -142,7 +142,7 @@ def symbolic_loop(plant: control.StateSpace, controller: Controller, p: ca.SX, r
     meas = [controller.signals.index(name) for name in measured]
     bc_m = ca.horzcat(*[bc[:, k] for k in meas])
     dc_m = ca.horzcat(*[dc[:, k] for k in meas])
-    n, m = a.shape[0], ac.shape[0]
+    m = ac.shape[0]
     position = outputs.index("position")
     a_closed = ca.vertcat(ca.horzcat(a + b_current @ dc_m @ c_m, b_current @ cc), ca.horzcat(bc_m @ c_m, ac))
     force_b = ca.vertcat(b_force + b_current @ dc_m @ d_mf, bc_m @ d_mf)
