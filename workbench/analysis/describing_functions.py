@@ -30,7 +30,7 @@ import control
 import numpy as np
 from scipy.optimize import brentq, root
 
-from workbench.analysis.frequency import _refined_roots, evaluate, frequency_grid, sample_time
+from workbench.analysis.frequency import evaluate, frequency_grid, real_axis_crossings, sample_time
 from workbench.errors import ParameterError
 from workbench.plants.validation import require_non_negative, require_positive
 
@@ -346,8 +346,7 @@ def _is_stable(loop: control.StateSpace, describing_function: DescribingFunction
 def _real_intersections(loop: control.StateSpace, describing_function: DescribingFunction,
                         amplitudes: np.ndarray) -> list[tuple[float, float]]:
     """(a, ω) with ``N(a)·L(jω) = −1`` for a real N: L real at ω, ``N(a) = −1/L(jω)`` solved by brentq."""
-    grid = frequency_grid(loop)
-    crossings = _refined_roots(lambda w: evaluate(loop, w)[0].imag, grid, evaluate(loop, grid).imag)
+    crossings = real_axis_crossings(loop)
     logs = np.log(amplitudes)
     gains = describing_function.gain(amplitudes).real
     found = []

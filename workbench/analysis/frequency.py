@@ -12,7 +12,7 @@ from dataclasses import dataclass
 
 import control
 import numpy as np
-from scipy.optimize import brentq
+from scipy.optimize import brentq, minimize_scalar
 
 POINTS_PER_DECADE = 200
 
@@ -87,35 +87,62 @@ def frequency_grid(system: control.StateSpace, low: float | None = None, high: f
     return np.logspace(math.log10(low), math.log10(high), count)
 
 
-def _refined_roots(function, grid: np.ndarray, values: np.ndarray) -> list[float]:
-    """Roots of a real function of ω bracketed by sign changes of ``values`` on ``grid``."""
+def refined_roots(function, grid: np.ndarray, values: np.ndarray) -> list[float]:
+    """Roots of a real function of ω bracketed by sign changes of ``values`` on ``grid`` (Brent's method)."""
     roots = []
     for k in np.nonzero(np.sign(values[:-1]) * np.sign(values[1:]) < 0)[0]:
         roots.append(brentq(function, grid[k], grid[k + 1], xtol=1e-14 * grid[k], rtol=1e-13))
     return roots
 
 
-def gain_margin(loop: control.StateSpace) -> GainMargin:
-    """Smallest gain margin over all phase crossovers (∠L = −180° mod 360°) of the loop."""
+def real_axis_crossings(loop: control.StateSpace) -> list[float]:
+    """Every frequency where Im L(jω) = 0 (either side of the origin), rad/s."""
     grid = frequency_grid(loop)
-    response = evaluate(loop, grid)
+    return refined_roots(lambda w: evaluate(loop, w)[0].imag, grid, evaluate(loop, grid).imag)
+
+
+def phase_crossovers(loop: control.StateSpace) -> list[GainMargin]:
+    """The margin at every phase crossover (∠L = −180° mod 360°)."""
     margins = []
-    for w in _refined_roots(lambda w: evaluate(loop, w)[0].imag, grid, response.imag):
+    for w in real_axis_crossings(loop):
         value = evaluate(loop, w)[0]
         if value.real < 0:
             margins.append(GainMargin(-20 * math.log10(abs(value)), w))
+    return margins
+
+
+def gain_crossovers(loop: control.StateSpace) -> list[PhaseMargin]:
+    """The phase margin at every gain crossover |L| = 1."""
+    grid = frequency_grid(loop)
+    margins = []
+    for w in refined_roots(lambda w: math.log(abs(evaluate(loop, w)[0])), grid, np.log(np.abs(evaluate(loop, grid)))):
+        angle = math.degrees(np.angle(evaluate(loop, w)[0]))
+        margins.append(PhaseMargin((angle + 180.0 + 180.0) % 360.0 - 180.0, w))
+    return margins
+
+
+def gain_margin(loop: control.StateSpace) -> GainMargin:
+    """Smallest gain margin over all phase crossovers (∠L = −180° mod 360°) of the loop."""
+    margins = phase_crossovers(loop)
     return min(margins, key=lambda m: m.value_db) if margins else GainMargin(math.inf, math.nan)
 
 
 def phase_margin(loop: control.StateSpace) -> PhaseMargin:
     """Smallest phase margin over all gain crossovers |L| = 1 of the loop."""
-    grid = frequency_grid(loop)
-    response = evaluate(loop, grid)
-    margins = []
-    for w in _refined_roots(lambda w: math.log(abs(evaluate(loop, w)[0])), grid, np.log(np.abs(response))):
-        angle = math.degrees(np.angle(evaluate(loop, w)[0]))
-        margins.append(PhaseMargin((angle + 180.0 + 180.0) % 360.0 - 180.0, w))
+    margins = gain_crossovers(loop)
     return min(margins, key=lambda m: m.value_deg) if margins else PhaseMargin(math.inf, math.nan)
+
+
+def peak_magnitude(system: control.StateSpace) -> tuple[float, float]:
+    """(max |G(jω)|, frequency) over the whole axis: dense grid, then a bounded refinement."""
+    grid = frequency_grid(system)
+    magnitude = np.abs(evaluate(system, grid))
+    k = int(np.argmax(magnitude))
+    if 0 < k < grid.size - 1:
+        result = minimize_scalar(lambda w: -abs(evaluate(system, w)[0]), bounds=(grid[k - 1], grid[k + 1]),
+                                 method="bounded", options={"xatol": 1e-10 * grid[k]})
+        return float(-result.fun), float(result.x)
+    return float(magnitude[k]), float(grid[k])
 
 
 def bandwidth(closed_loop: control.StateSpace, drop_db: float = 3.0) -> float:

@@ -56,13 +56,16 @@ class SymbolicLoop:
     The plant's frequency responses are exact complex numbers (numpy); the controller's are
     symbolic; they combine by complex arithmetic on (real, imaginary) pairs:
     ``L = −Σ K_j·P_j`` (loop broken at the valve input), ``T = P_x·K_r/(1 + L)``.
-    The DC compliance uses the closed-loop state space, balanced at the reference parameters.
+    The DC compliance and the step rollout use the closed-loop state space, balanced at the
+    reference parameters.
     """
 
     plant: control.StateSpace
     signals: tuple[str, ...]
     controller_matrices: tuple
     compliance: tuple
+    tracking: tuple
+    tracking_output: ca.DM
 
     def _plant(self, output: str, input: str, omega: float) -> tuple[float, float]:
         value = evaluate(siso(self.plant, output, input), omega)[0]
@@ -88,6 +91,34 @@ class SymbolicLoop:
         loop = self.open_loop_response(omega)
         forward = _multiply(self._plant("position", "current", omega), self._controller("reference", omega))
         return _divide(forward, (1.0 + loop[0], loop[1]))
+
+    def compliance_response(self, omega: float):
+        """(Re, Im) of the closed-loop compliance Xp/F_L(jω), m/N: ``P_xF + P_xi·(Σ K_j·P_jF)/(1 + L)``."""
+        if "load_force" not in self.plant.input_labels:
+            raise ValueError("the plant has no load_force input")
+        total = (0.0, 0.0)
+        for signal in self.signals:
+            if signal == "reference":
+                continue
+            term = _multiply(self._controller(signal, omega), self._plant(signal, "load_force", omega))
+            total = (total[0] + term[0], total[1] + term[1])
+        current = _divide(total, self.sensitivity_denominator(omega))
+        through = _multiply(self._plant("position", "current", omega), current)
+        direct = self._plant("position", "load_force", omega)
+        return direct[0] + through[0], direct[1] + through[1]
+
+    def step_rollout(self, step: float, duration: float, count: int):
+        """Position samples of the linear closed loop for a reference step, trapezoidal rule (``count`` steps)."""
+        a, b = self.tracking
+        h = duration / count
+        n = a.shape[0]
+        inverse = ca.inv(ca.DM.eye(n) - 0.5 * h * a)
+        propagate, drive = inverse @ (ca.DM.eye(n) + 0.5 * h * a), inverse @ b * (h * step)
+        x, positions = ca.DM.zeros(n, 1), []
+        for _ in range(count):
+            x = propagate @ x + drive
+            positions.append((self.tracking_output @ x)[0, 0])
+        return positions
 
     def sensitivity_denominator(self, omega: float):
         """(Re, Im) of 1 + L(jω)."""
@@ -147,7 +178,10 @@ def symbolic_loop(plant: control.StateSpace, controller: Controller, p: ca.SX, r
     a_closed = ca.vertcat(ca.horzcat(a + b_current @ dc_m @ c_m, b_current @ cc), ca.horzcat(bc_m @ c_m, ac))
     force_b = ca.vertcat(b_force + b_current @ dc_m @ d_mf, bc_m @ d_mf)
     c_position = ca.horzcat(c[position, :], ca.SX(1, m))
+    tracking_b = ca.vertcat(b_current @ dc[:, controller.signals.index("reference")],
+                            bc[:, controller.signals.index("reference")])
     at = ca.Function("at_reference", [p], [a_closed])
     compliance = _balanced(a_closed, force_b, c_position, d_force[position], lambda: at(reference))
+    a_t, b_t, c_t, _ = _balanced(a_closed, tracking_b, c_position, 0.0, lambda: at(reference))
     return SymbolicLoop(plant=plant, signals=tuple(controller.signals), controller_matrices=(ac, bc, cc, dc),
-                        compliance=compliance)
+                        compliance=compliance, tracking=(a_t, b_t), tracking_output=c_t)
