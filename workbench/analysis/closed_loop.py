@@ -95,13 +95,28 @@ class ClosedLoop:
 
 def closed_loop(servo: ValveControlledServo, controller: Controller, point: OperatingPoint) -> ClosedLoop:
     """Connect ``controller`` to ``servo`` linearized at ``point``."""
-    plant = servo.linearize(point)
     if servo.input_names[0] != "current":
         raise ValueError("closed loops need a servo whose first input is the valve current (no amplifier_gain)")
+    return connect(servo.linearize(point), controller)
+
+
+def connect(plant: control.StateSpace, controller: Controller) -> ClosedLoop:
+    """Connect ``controller`` to any continuous LTI ``plant`` with an input ``current`` (and optionally
+    ``load_force``) and outputs named as the controller's measured signals (at least ``position``)."""
     if controller.sampled:
-        plant = control.sample_system(plant, controller.sample_time, method="zoh")
-        plant = _renamed(plant, inputs=list(servo.input_names), outputs=list(servo.output_names))
+        labels = (list(plant.input_labels), list(plant.output_labels))
+        plant = _renamed(control.sample_system(plant, controller.sample_time, method="zoh"), *labels)
+    if "load_force" not in plant.input_labels:
+        plant = _with_force_input(plant)
     return ClosedLoop(plant=plant, controller=controller.to_statespace())
+
+
+def _with_force_input(plant: control.StateSpace) -> control.StateSpace:
+    """A plant without a disturbance input gets a zero ``load_force`` column (stiffness is then zero)."""
+    b = np.hstack([plant.B, np.zeros((plant.nstates, 1))])
+    d = np.hstack([plant.D, np.zeros((plant.noutputs, 1))])
+    return control.ss(plant.A, b, plant.C, d, dt=plant.dt, inputs=list(plant.input_labels) + ["load_force"],
+                      outputs=list(plant.output_labels), states=list(plant.state_labels) or None)
 
 
 @dataclass(frozen=True)
@@ -175,9 +190,10 @@ def static_stiffness(compliance: control.StateSpace) -> float:
     magnitudes = np.abs(continuous_poles_and_zeros(compliance))
     scale = magnitudes[magnitudes > 1e-9 * max(magnitudes.max(), 1.0)].min()
     low, lower = (abs(evaluate(compliance, w)[0]) for w in (1e-6 * scale, 1e-7 * scale))
-    if lower < low / 5:
+    gain = static_gain(compliance)
+    if lower < low / 5 or gain == 0:
         return math.inf
-    return -1.0 / static_gain(compliance)
+    return -1.0 / gain
 
 
 def stabilised_mode(servo: ValveControlledServo, controller: ServoController, point: OperatingPoint) -> tuple[float, float]:
@@ -203,17 +219,25 @@ def analyse_loop(servo: ValveControlledServo, controller: Controller, point: Ope
     --------
     See ``tests/analysis/test_closed_loop.py`` for the §7.9.1 and §7.2 cross-checks.
     """
-    loop = closed_loop(servo, controller, point)
+    mode = (stabilised_mode(servo, controller, point) if isinstance(controller, ServoController)
+            else (math.nan, math.nan))
+    return _analysed(closed_loop(servo, controller, point), mode)
+
+
+def analyse_plant_loop(plant: control.StateSpace, controller: Controller) -> LoopAnalysis:
+    """The same measures for any LTI plant (see :func:`connect`); the stabilised mode is ``nan``."""
+    return _analysed(connect(plant, controller), (math.nan, math.nan))
+
+
+def _analysed(loop: ClosedLoop, mode: tuple[float, float]) -> LoopAnalysis:
     valve_loop = loop.open_loop
     poles = loop.system.poles()
     stable = bool(np.all(np.abs(poles) < 1.0)) if sample_time(loop.plant) else bool(np.all(poles.real < 0))
-    omega_h, delta_h = (stabilised_mode(servo, controller, point) if isinstance(controller, ServoController)
-                        else (math.nan, math.nan))
     return LoopAnalysis(
         K_v=velocity_constant(loop.broken_at("position_feedback")),
         gain_margin=gain_margin(valve_loop),
         phase_margin=phase_margin(valve_loop),
         bandwidth=bandwidth(loop.channel("position", "reference")),
         static_stiffness=static_stiffness(loop.channel("position", "load_force")),
-        omega_h=omega_h, delta_h=delta_h, stable=stable, loop=loop,
+        omega_h=mode[0], delta_h=mode[1], stable=stable, loop=loop,
     )

@@ -116,8 +116,8 @@ def gain_crossovers(loop: control.StateSpace) -> list[PhaseMargin]:
     grid = frequency_grid(loop)
     margins = []
     for w in refined_roots(lambda w: math.log(abs(evaluate(loop, w)[0])), grid, np.log(np.abs(evaluate(loop, grid)))):
-        angle = math.degrees(np.angle(evaluate(loop, w)[0]))
-        margins.append(PhaseMargin((angle + 180.0 + 180.0) % 360.0 - 180.0, w))
+        angle = math.degrees(np.angle(evaluate(loop, w)[0]))  # in (−180°, 180°]
+        margins.append(PhaseMargin(180.0 - abs(angle), w))
     return margins
 
 

@@ -67,9 +67,18 @@ class SymbolicLoop:
     tracking: tuple
     tracking_output: ca.DM
 
-    def _plant(self, output: str, input: str, omega: float) -> tuple[float, float]:
-        value = evaluate(siso(self.plant, output, input), omega)[0]
-        return float(value.real), float(value.imag)
+    def _plant(self, output: str, input: str, omega):
+        """Plant response: exact (numpy) at a numeric ω, a balanced symbolic solve at a symbolic ω."""
+        channel = siso(self.plant, output, input)
+        if not isinstance(omega, (ca.SX, ca.MX)):
+            value = evaluate(channel, omega)[0]
+            return float(value.real), float(value.imag)
+        a = np.asarray(channel.A, dtype=float)
+        _, (scaling, _) = matrix_balance(a, permute=False, separate=True)
+        return response(ca.DM(a * scaling[None, :] / scaling[:, None]),
+                        ca.DM(np.asarray(channel.B, dtype=float) / scaling[:, None]),
+                        ca.DM(np.asarray(channel.C, dtype=float) * scaling[None, :]),
+                        ca.DM(np.asarray(channel.D, dtype=float)), omega)
 
     def _controller(self, signal: str, omega: float):
         a, b, c, d = self.controller_matrices
@@ -85,6 +94,19 @@ class SymbolicLoop:
             term = _multiply(self._controller(signal, omega), self._plant(signal, "current", omega))
             total = (total[0] - term[0], total[1] - term[1])
         return total
+
+    def position_loop_response(self, omega: float):
+        """(Re, Im) of the loop broken at the position feedback, the other feedbacks closed: ``L_x/(1 + L_inner)``."""
+        position, inner = (0.0, 0.0), (0.0, 0.0)
+        for signal in self.signals:
+            if signal == "reference":
+                continue
+            term = _multiply(self._controller(signal, omega), self._plant(signal, "current", omega))
+            if signal == "position":
+                position = (-term[0], -term[1])
+            else:
+                inner = (inner[0] - term[0], inner[1] - term[1])
+        return _divide(position, (1.0 + inner[0], inner[1]))
 
     def tracking_response(self, omega: float):
         """(Re, Im) of the position/reference closed loop T(jω)."""

@@ -1,0 +1,287 @@
+"""The CasADi tuner: IPOPT over the controller parameters, then a certificate of the result.
+
+Parameters are optimised in scaled space (log space when the lower bound is positive, else
+linearly normalised to [0, 1]). Each spec contributes its smooth proxy per scenario (hard: a
+constraint; soft: a slack penalised in the objective). After every solve the design is
+certified by the exact analysis; when a hard spec fails that its proxy claimed met, the
+proxies are rebuilt at the new design's critical frequencies and tightened, and the problem is
+solved again. If the specs cannot all be met, an elastic problem (every hard constraint with a
+non-negative slack) finds the best compromise and names the conflicting specs.
+"""
+
+from __future__ import annotations
+
+import math
+import time
+from dataclasses import dataclass, replace
+
+import casadi as ca
+import numpy as np
+
+from workbench.specs.base import Proxy
+from workbench.tuning.problem import TuningProblem, TuningResult
+from workbench.tuning.symbolic_loop import symbolic_loop
+
+IPOPT = {"print_level": 0, "max_iter": 300, "tol": 1e-9, "acceptable_tol": 1e-6, "sb": "yes"}
+
+
+@dataclass
+class _Built:
+    """One NLP: the Opti stack and handles to read the solution."""
+
+    opti: ca.Opti
+    z: ca.MX
+    guesses: list
+    hard: list          # (name, expression) of hard proxy inequalities
+    slacks: list        # (name, slack) of elastic hard constraints
+    objective_value: object
+    windows: list       # (variable, low, high) of proxy frequency variables
+
+
+class CasadiTuner:
+    """Gradient-based tuner with certified verdicts.
+
+    Parameters
+    ----------
+    max_retries : int
+        Certificate-driven re-solves after the first.
+    tightening : float
+        Extra normalized margin added to every hard proxy at each retry.
+    soft_weight : float
+        Penalty weight of soft-spec violations (normalized units).
+    initial_margin : float
+        Normalized margin of the first solve, so the exact-at-optimum proxies certify.
+    """
+
+    def __init__(self, max_retries: int = 4, tightening: float = 0.002, soft_weight: float = 10.0,
+                 initial_margin: float = 1e-6):
+        self.max_retries = max_retries
+        self.tightening = tightening
+        self.soft_weight = soft_weight
+        self.initial_margin = initial_margin
+
+    # -- parameter scaling ---------------------------------------------------------------------
+    @staticmethod
+    def _scaling(problem: TuningProblem):
+        parameters = problem.controller.parameters
+        tunable = [k for k, p in enumerate(parameters) if p.tunable]
+        logs = [parameters[k].lower > 0 for k in tunable]
+        return parameters, tunable, logs
+
+    @staticmethod
+    def _to_values(z, parameters, tunable, logs):
+        values = [p.value for p in parameters]
+        for j, (k, log) in enumerate(zip(tunable, logs)):
+            p = parameters[k]
+            values[k] = ca.exp(z[j]) if log else p.lower + (p.upper - p.lower) * z[j]
+        return values
+
+    @staticmethod
+    def _to_z(values, parameters, tunable, logs) -> np.ndarray:
+        z = []
+        for k, log in zip(tunable, logs):
+            p = parameters[k]
+            v = min(max(values[k], p.lower), p.upper)
+            z.append(math.log(v) if log else (v - p.lower) / (p.upper - p.lower))
+        return np.array(z)
+
+    # -- the NLP -----------------------------------------------------------------------------------
+    def _build(self, problem: TuningProblem, start: np.ndarray, margin: float, elastic: bool) -> _Built:
+        parameters, tunable, logs = self._scaling(problem)
+        design = replace(problem.controller, sample_time=None).with_values(
+            {p.name: float(v) for p, v in zip(parameters, start)})
+        opti = ca.Opti()
+        z = opti.variable(len(tunable))
+        guesses = [(z, self._to_z(start, parameters, tunable, logs))]
+        for j, (k, log) in enumerate(zip(tunable, logs)):
+            p = parameters[k]
+            opti.subject_to(opti.bounded(math.log(p.lower) if log else 0.0, z[j], math.log(p.upper) if log else 1.0))
+        p_sym = ca.SX.sym("p", len(parameters))
+        z_sym = ca.SX.sym("z", len(tunable))
+        values = ca.vertcat(*self._to_values(z_sym, parameters, tunable, logs))
+        hard, slacks, penalties, gains, windows = [], [], [], [], []
+        for scenario in problem.scenarios:
+            evidence = scenario.evidence(design, simulate_step=False)
+            loop = symbolic_loop(scenario.linear_plant(), design, p_sym, start)
+            for spec in problem.specs:
+                proxy = spec.proxy(loop, evidence) or Proxy()
+                extra = [v[0] for v in proxy.variables]
+                to_opti = ca.Function("proxy", [p_sym, ca.vertcat(*extra) if extra else ca.SX(0, 1)],
+                                      [ca.vertcat(*proxy.inequalities) if proxy.inequalities else ca.SX(0, 1),
+                                       ca.vertcat(*proxy.equalities) if proxy.equalities else ca.SX(0, 1)])
+                variables = opti.variable(len(extra)) if extra else ca.MX(0, 1)
+                for k, (_, initial, low, high) in enumerate(proxy.variables):
+                    opti.subject_to(opti.bounded(low, variables[k], high))
+                    guesses.append((variables[k], initial))
+                    windows.append((variables[k], low, high))
+                p_of_z = ca.Function("values", [z_sym], [values])(z)
+                inequalities, equalities = to_opti(p_of_z, variables)
+                if equalities.shape[0]:
+                    opti.subject_to(equalities == 0)
+                name = f"{spec.kind} @ {scenario.name}"
+                for k in range(inequalities.shape[0]):
+                    g = inequalities[k]
+                    if spec.hard and not elastic:
+                        opti.subject_to(g + margin <= 0)
+                        hard.append((name, g))
+                    else:
+                        slack = opti.variable()
+                        opti.subject_to(slack >= 0)
+                        opti.subject_to(g + (margin if spec.hard else 0.0) <= slack)
+                        guesses.append((slack, 1.0))
+                        (slacks if spec.hard else penalties).append((name, slack))
+            gains.append(self._objective_term(problem, loop, evidence, p_sym, z, z_sym, values))
+        objective = self._combine(problem, opti, gains, guesses)
+        cost = objective
+        if penalties:
+            cost = cost + self.soft_weight * ca.sum1(ca.vertcat(*[s for _, s in penalties]))
+        if slacks:
+            cost = 1e-3 * cost + ca.sum1(ca.vertcat(*[s for _, s in slacks]))
+        opti.minimize(cost)
+        opti.solver("ipopt", {"print_time": False}, IPOPT)
+        return _Built(opti, z, guesses, hard, slacks, objective, windows)
+
+    @staticmethod
+    def _objective_term(problem, loop, evidence, p_sym, z, z_sym, values):
+        kind = problem.objective.kind
+        if kind == "loop_gain":
+            crossover = evidence.analysis.phase_margin.frequency
+            omega = 1e-3 * (crossover if math.isfinite(crossover) else 1.0)
+            real, imag = loop.position_loop_response(omega)
+            expression = omega * ca.sqrt(real**2 + imag**2)
+        elif kind == "tracking_error":
+            positions = loop.step_rollout(1.0, problem.objective.horizon, 200)
+            expression = problem.objective.horizon / 200 * ca.sum1(ca.vertcat(*[(1 - y) ** 2 for y in positions]))
+        else:
+            return None
+        value = ca.Function("term", [p_sym], [expression])
+        return value(ca.Function("values", [z_sym], [values])(z))
+
+    @staticmethod
+    def _combine(problem, opti, terms, guesses):
+        if problem.objective.kind == "gains":
+            parameters = problem.controller.parameters
+            tunable = [p for p in parameters if p.tunable]
+            z = guesses[0][0]
+            return ca.sumsqr(z - ca.DM([math.log(p.lower) if p.lower > 0 else 0.0 for p in tunable]))
+        if problem.objective.kind == "loop_gain":
+            worst = opti.variable()
+            for term in terms:
+                opti.subject_to(worst <= term)
+            guesses.append((worst, 0.0))
+            return -worst
+        return ca.sum1(ca.vertcat(*terms))
+
+    def _solve(self, built: _Built, start_guesses=None):
+        for variable, value in start_guesses or built.guesses:
+            built.opti.set_initial(variable, value)
+        try:
+            solution = built.opti.solve()
+            return solution, True
+        except RuntimeError:
+            return built.opti.debug, False
+
+    # -- the driver ---------------------------------------------------------------------------------
+    def tune(self, problem: TuningProblem) -> TuningResult:
+        """Tune, certify, retry; see the module docstring."""
+        clock = time.perf_counter()
+        parameters, tunable, logs = self._scaling(problem)
+        start = np.array([p.value for p in parameters], dtype=float)
+        starts = [start] + self._random_starts(problem, start)
+        best, iterations, retries = None, 0, 0
+        for initial in starts:
+            values, margin = initial, self.initial_margin
+            for attempt in range(self.max_retries + 1):
+                built = self._build(problem, values, margin, elastic=False)
+                solution, solved = self._solve(built)
+                iterations += int(built.opti.stats().get("iter_count", 0))
+                values = self._solution_values(solution, built, parameters, tunable, logs)
+                if not solved:
+                    # a crossover the proxies pinned may have vanished: rebuild at the last iterate
+                    retries += 1
+                    continue
+                controller = problem.controller.with_values(dict(zip([p.name for p in parameters], values)))
+                verdicts = problem.certify(controller)
+                candidate = (all(v.passed for v in verdicts if v.hard), float(solution.value(built.objective_value)),
+                             values, verdicts, self._active(built, solution))
+                if best is None or self._better(candidate, best, problem):
+                    best = candidate
+                if candidate[0] and not self._at_window_edge(built, solution):
+                    break
+                retries += 1
+                if not candidate[0]:
+                    margin += self.tightening
+        if best is None or not best[0]:
+            return self._infeasible(problem, best, start, iterations, retries, clock)
+        passed, objective, values, verdicts, active = best
+        return TuningResult(
+            success=True, message="every hard spec certified met",
+            values=dict(zip([p.name for p in parameters], map(float, values))), verdicts=verdicts,
+            iterations=iterations, wall_time_s=time.perf_counter() - clock,
+            objective=self._reported_objective(problem, objective), active_constraints=active, retries=retries)
+
+    def _solution_values(self, solution, built, parameters, tunable, logs) -> np.ndarray:
+        z = np.atleast_1d(np.asarray(solution.value(built.z), dtype=float))
+        return np.array([float(v) for v in self._to_values(z, parameters, tunable, logs)])
+
+    @staticmethod
+    def _reported_objective(problem, objective: float) -> float:
+        return -objective if problem.objective.kind == "loop_gain" else objective
+
+    @staticmethod
+    def _better(candidate, best, problem) -> bool:
+        if candidate[0] != best[0]:
+            return candidate[0]
+        return candidate[1] < best[1]
+
+    @staticmethod
+    def _at_window_edge(built: _Built, solution) -> bool:
+        """True if a crossover-frequency variable ended on its window bound: re-centre and solve again."""
+        for variable, low, high in built.windows:
+            value = float(solution.value(variable))
+            if value <= low * (1 + 1e-6) or value >= high * (1 - 1e-6):
+                return True
+        return False
+
+    @staticmethod
+    def _active(built: _Built, solution) -> tuple[str, ...]:
+        names = []
+        for name, g in built.hard:
+            if float(solution.value(g)) > -1e-6 - 0.05 and name not in names:
+                names.append(name)
+        return tuple(names)
+
+    def _random_starts(self, problem: TuningProblem, start: np.ndarray) -> list[np.ndarray]:
+        parameters, tunable, logs = self._scaling(problem)
+        generator = np.random.default_rng(problem.seed)
+        starts = []
+        for _ in range(problem.multistart):
+            values = start.copy()
+            for k, log in zip(tunable, logs):
+                p = parameters[k]
+                values[k] = (math.exp(generator.uniform(math.log(p.lower), math.log(p.upper))) if log
+                             else generator.uniform(p.lower, p.upper))
+            starts.append(values)
+        return starts
+
+    def _infeasible(self, problem, best, start, iterations, retries, clock) -> TuningResult:
+        """The elastic problem: the best compromise and the hard specs that conflict."""
+        parameters, tunable, logs = self._scaling(problem)
+        values = best[2] if best is not None else start
+        built = self._build(problem, values, 0.0, elastic=True)
+        solution, _ = self._solve(built)
+        iterations += int(built.opti.stats().get("iter_count", 0))
+        values = self._solution_values(solution, built, parameters, tunable, logs)
+        controller = problem.controller.with_values(dict(zip([p.name for p in parameters], values)))
+        verdicts = problem.certify(controller)
+        violated = sorted({f"{v.kind} @ {v.scenario}" for v in verdicts if v.hard and not v.passed})
+        slack_names = sorted({name for name, s in built.slacks if float(solution.value(s)) > 1e-5})
+        conflicting = tuple(sorted(set(violated) | set(slack_names)))
+        binding = sorted({name for name, s in built.slacks}) if conflicting else []
+        message = ("infeasible: the hard specs cannot all be met; best compromise violates "
+                   + ", ".join(conflicting) + (f" (constraints in play: {', '.join(binding)})" if binding else ""))
+        return TuningResult(
+            success=False, message=message, values=dict(zip([p.name for p in parameters], map(float, values))),
+            verdicts=verdicts, iterations=iterations, wall_time_s=time.perf_counter() - clock,
+            objective=self._reported_objective(problem, float(solution.value(built.objective_value))),
+            conflicting=conflicting, retries=retries)

@@ -1,0 +1,261 @@
+"""Tuning problems, scenarios, objectives and results.
+
+A :class:`TuningProblem` is a controller structure with bounded parameters, the plant scenarios it
+must work on, and the specs; a tuner turns it into a :class:`TuningResult`, whose verdicts come
+from the certified analysis of the final design, never from the optimiser's proxies.
+"""
+
+from __future__ import annotations
+
+import json
+import math
+from dataclasses import asdict, dataclass, field
+
+import control
+import numpy as np
+
+from workbench.analysis.closed_loop import LoopAnalysis, analyse_loop, analyse_plant_loop
+from workbench.analysis.references import Constant, Step
+from workbench.analysis.simulation import simulate
+from workbench.controllers.servo_controller import ServoController
+from workbench.errors import ParameterError
+from workbench.plants.base import OperatingPoint
+from workbench.plants.servo import ValveControlledServo
+from workbench.specs.base import Evidence, Spec, Verdict
+
+
+@dataclass(frozen=True)
+class Scenario:
+    """One plant condition the design must work in.
+
+    Either a nonlinear servo at an operating point (linearized for the tuner, simulated for
+    time-domain specs) or any python-control LTI plant with an input ``current`` and an output
+    ``position`` (plus the measured signals the controller reads).
+
+    Attributes
+    ----------
+    name : str
+    servo : ValveControlledServo or None
+    point : OperatingPoint or None
+    plant : control.StateSpace or None
+        The LTI plant when there is no servo.
+    step : float
+        Size of the certificate's nonlinear test step from the operating position, m.
+    duration : float
+        Length of that simulation, s.
+    """
+
+    name: str
+    servo: ValveControlledServo | None = None
+    point: OperatingPoint | None = None
+    plant: control.StateSpace | None = None
+    step: float = 1e-3
+    duration: float = 1.0
+
+    def __post_init__(self) -> None:
+        if (self.servo is None) == (self.plant is None):
+            raise ParameterError("scenario", self.name, "a servo with an operating point, or an LTI plant", "Scenario")
+        if self.servo is not None and self.point is None:
+            raise ParameterError("point", None, "an operating point of the servo", "Scenario")
+
+    @classmethod
+    def at(cls, servo: ValveControlledServo, position: float, load_force: float = 0.0, name: str | None = None,
+           step: float = 1e-3, duration: float = 1.0) -> "Scenario":
+        """The servo at rest at ``position`` holding ``load_force``."""
+        return cls(name=name or f"x = {position:g} m", servo=servo,
+                   point=servo.operating_point(position=position, load_force=load_force), step=step,
+                   duration=duration)
+
+    def linear_plant(self) -> control.StateSpace:
+        """The continuous linear plant the tuner designs on."""
+        return self.plant if self.servo is None else self.servo.linearize(self.point)
+
+    def analyse(self, controller) -> LoopAnalysis:
+        """Exact linear analysis of ``controller`` in this scenario."""
+        if self.servo is None:
+            return analyse_plant_loop(self.plant, controller)
+        return analyse_loop(self.servo, controller, self.point)
+
+    def evidence(self, controller, simulate_step: bool) -> Evidence:
+        """The certificate: exact analysis, and the nonlinear test step when asked for."""
+        analysis = self.analyse(controller)
+        if not simulate_step or self.servo is None:
+            return Evidence(analysis=analysis)
+        start = float(self.point.state[0])
+        load = float(self.point.input[1])
+        response = simulate(self.servo, controller, Step(self.step, initial=start), self.duration,
+                            load_force=Constant(load), initial=self.point)
+        return Evidence(analysis=analysis, response=response, step=(start, start + self.step),
+                        rated_current=self.servo.valve.rated_current)
+
+
+@dataclass(frozen=True)
+class Objective:
+    """What the tuner optimises once the hard specs hold.
+
+    Attributes
+    ----------
+    kind : {"loop_gain", "tracking_error", "gains"}
+        Maximise the worst-scenario loop gain K_v (the book's design goal); minimise the integral
+        squared error of the linear step response over ``horizon`` s; or minimise the scaled
+        parameter values (the gentlest design that meets the specs).
+    horizon : float
+        s, for ``tracking_error``.
+    """
+
+    kind: str = "loop_gain"
+    horizon: float = 0.5
+
+    KINDS = ("loop_gain", "tracking_error", "gains")
+
+    def __post_init__(self) -> None:
+        if self.kind not in self.KINDS:
+            raise ParameterError("kind", self.kind, f"one of {self.KINDS}", "Objective")
+        if not self.horizon > 0:
+            raise ParameterError("horizon", self.horizon, "> 0 s", "Objective")
+
+
+@dataclass(frozen=True)
+class TuningProblem:
+    """A controller structure, its scenarios and specs.
+
+    Attributes
+    ----------
+    controller : ServoController
+        Structure and start values; parameters with ``bounds`` are tuned, the rest stay fixed.
+        A sampled controller is tuned on its continuous counterpart and certified as sampled.
+    scenarios : tuple of Scenario
+    specs : tuple of Spec
+        Checked in every scenario.
+    objective : Objective
+    multistart : int
+        Extra random starts inside the bounds (seeded by ``seed``).
+    """
+
+    controller: ServoController
+    scenarios: tuple[Scenario, ...]
+    specs: tuple[Spec, ...]
+    objective: Objective = field(default_factory=Objective)
+    multistart: int = 0
+    seed: int = 0
+
+    def __post_init__(self) -> None:
+        owner = "TuningProblem"
+        if not any(p.tunable for p in self.controller.parameters):
+            raise ParameterError("controller", type(self.controller).__name__,
+                                 "a controller with at least one tunable parameter (give bounds)", owner)
+        if not self.scenarios:
+            raise ParameterError("scenarios", (), "at least one scenario", owner)
+        if len({s.name for s in self.scenarios}) != len(self.scenarios):
+            raise ParameterError("scenarios", [s.name for s in self.scenarios], "distinct scenario names", owner)
+        if self.multistart < 0:
+            raise ParameterError("multistart", self.multistart, ">= 0", owner)
+        if self.controller.sampled:
+            nyquist = math.pi / self.controller.sample_time
+            for spec in self.specs:
+                if spec.kind.startswith("bandwidth") and spec.limit >= nyquist:
+                    raise ParameterError(f"specs[{spec.kind}].limit", spec.limit,
+                                         f"below the Nyquist frequency {nyquist:.4g} rad/s of the sampled controller",
+                                         owner)
+        for parameter in self.controller.parameters:
+            if parameter.tunable and not parameter.lower <= parameter.value <= parameter.upper:
+                raise ParameterError(parameter.name, parameter.value,
+                                     f"a start value inside its bounds [{parameter.lower:g}, {parameter.upper:g}]",
+                                     owner)
+
+    @property
+    def needs_simulation(self) -> bool:
+        return any(spec.needs_simulation for spec in self.specs)
+
+    def certify(self, controller) -> tuple[Verdict, ...]:
+        """Closed-loop stability and every spec in every scenario, measured on the exact analysis (and
+        the nonlinear simulation for time-domain specs)."""
+        verdicts = []
+        for scenario in self.scenarios:
+            evidence = scenario.evidence(controller, self.needs_simulation)
+            stable = evidence.analysis.stable
+            verdicts.append(Verdict("closed_loop_stable", float(stable), 1.0, "", True, stable,
+                                    0.0 if stable else math.inf, scenario.name))
+            verdicts.extend(spec.verdict(evidence, scenario.name) for spec in self.specs)
+        return tuple(verdicts)
+
+
+@dataclass(frozen=True)
+class TuningResult:
+    """The outcome of a tune: the design, its certified verdicts and the solver's account.
+
+    Attributes
+    ----------
+    success : bool
+        Every hard spec certified met in every scenario.
+    message : str
+    values : dict
+        Tuned parameter values by qualified name (SI).
+    verdicts : tuple of Verdict
+        Certified, per scenario and spec.
+    iterations : int
+        IPOPT iterations over all solves.
+    wall_time_s : float
+    objective : float
+        The objective's value at the solution (K_v for ``loop_gain``, 1/s).
+    active_constraints : tuple of str
+        Specs whose proxy was active (within 1e-6) at the solution.
+    conflicting : tuple of str
+        For an infeasible problem: the hard specs that could not all be met together.
+    retries : int
+        Certificate-driven re-solves (tightened proxies, refined frequencies).
+    """
+
+    success: bool
+    message: str
+    values: dict
+    verdicts: tuple[Verdict, ...]
+    iterations: int
+    wall_time_s: float
+    objective: float
+    active_constraints: tuple[str, ...] = ()
+    conflicting: tuple[str, ...] = ()
+    retries: int = 0
+
+    def worst(self, kind: str) -> Verdict:
+        """The worst-scenario verdict of one spec kind (largest normalized value)."""
+        return max((v for v in self.verdicts if v.kind == kind), key=lambda v: v.normalized)
+
+    def requested_vs_achieved(self) -> list[dict]:
+        """Rows {kind, scenario, requested, achieved, unit, hard, passed} for reports."""
+        return [{"kind": v.kind, "scenario": v.scenario, "requested": v.limit, "achieved": v.value, "unit": v.unit,
+                 "hard": v.hard, "passed": v.passed} for v in self.verdicts]
+
+    def to_json(self) -> str:
+        """JSON text (non-finite numbers as strings "inf", "-inf", "nan")."""
+        return json.dumps(_finite(asdict(self)), indent=2)
+
+    @classmethod
+    def from_json(cls, text: str) -> "TuningResult":
+        data = _restore(json.loads(text))
+        data["verdicts"] = tuple(Verdict(**v) for v in data["verdicts"])
+        for name in ("active_constraints", "conflicting"):
+            data[name] = tuple(data[name])
+        return cls(**data)
+
+
+def _finite(value):
+    if isinstance(value, float) and not math.isfinite(value):
+        return str(value)
+    if isinstance(value, dict):
+        return {k: _finite(v) for k, v in value.items()}
+    if isinstance(value, (list, tuple)):
+        return [_finite(v) for v in value]
+    if isinstance(value, (np.floating, np.integer)):
+        return _finite(float(value))
+    return value
+
+
+def _restore(value):
+    if value in ("inf", "-inf", "nan"):
+        return float(value)
+    if isinstance(value, dict):
+        return {k: _restore(v) for k, v in value.items()}
+    if isinstance(value, list):
+        return [_restore(v) for v in value]
+    return value
