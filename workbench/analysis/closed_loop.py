@@ -186,7 +186,10 @@ def static_gain(system: control.StateSpace) -> float:
 
 
 def static_stiffness(compliance: control.StateSpace) -> float:
-    """``−1/G(0)`` of the compliance ``Xp/F_L``, N/m; ``inf`` when ``G`` has a zero at the origin (integral action)."""
+    """``−1/G(0)`` of the compliance ``Xp/F_L``, N/m; ``inf`` when ``G`` has a zero at the origin (integral action)
+    or is identically zero (a plant without a load-force input)."""
+    if not np.any(compliance.B) and not np.any(compliance.D):
+        return math.inf
     magnitudes = np.abs(continuous_poles_and_zeros(compliance))
     scale = magnitudes[magnitudes > 1e-9 * max(magnitudes.max(), 1.0)].min()
     low, lower = (abs(evaluate(compliance, w)[0]) for w in (1e-6 * scale, 1e-7 * scale))

@@ -35,29 +35,6 @@ def _window(loop: control.StateSpace, evidence: Evidence, count: int = 40) -> np
     return np.logspace(math.log10(low), math.log10(max(high, 10 * low)), count)
 
 
-def _smooth_min(a, b, width: float = 0.02):
-    """A smooth lower bound of min(a, b) (log-sum-exp, within ``width·ln 2``)."""
-    low = ca.fmin(a, b)
-    return low - width * ca.log(ca.exp(-(a - low) / width) + ca.exp(-(b - low) / width))
-
-
-def _sector(loop, evidence: Evidence, radius: float, half_angle_deg: float) -> list:
-    """Grid constraints keeping L(jω) out of {|L| > radius, |∠L + 180°| < half_angle}.
-
-    The exact crossover constraints hold only where crossovers existed at the start; this
-    safety net stops new ones from appearing inside the forbidden sector between retries.
-    """
-    cosine = math.cos(math.radians(half_angle_deg))
-    grid = frequency_grid(evidence.analysis.loop.open_loop)
-    grid = grid[::max(1, grid.size // 300)]
-    constraints = []
-    for w in grid:
-        real, imag = loop.open_loop_response(w)
-        size = ca.sqrt(real**2 + imag**2 + 1e-300)
-        constraints.append(_smooth_min((real**2 + imag**2) / radius**2 - 1.0, -real / size - cosine))
-    return constraints
-
-
 def _peak(loop: control.StateSpace, function) -> tuple[float, float]:
     """(max over ω of ``function(L(jω))``, ω): dense grid then a bounded refinement."""
     grid = frequency_grid(loop)
@@ -75,8 +52,8 @@ class GainMarginSpec(Spec):
     """Gain (amplitude) margin at the valve input ≥ ``limit`` dB (Rydberg eq. 4-25).
 
     Proxy: at every phase crossover ω180 of the current design, a decision variable with
-    ``Im L(jω180) = 0`` and ``−Re L(jω180)·10^(limit/20) ≤ 1`` (exact at the optimum); on a
-    grid, L stays out of the sector ``|L| > 1.05·10^(−limit/20)``, ``|∠L + 180°| < 20°``.
+    ``Im L(jω180) = 0`` and ``−Re L(jω180)·10^(limit/20) ≤ 1`` (exact at the optimum).
+    Crossovers that appear during the solve are caught by the certificate and added on retry.
     """
 
     kind: ClassVar[str] = "gain_margin"
@@ -97,7 +74,6 @@ class GainMarginSpec(Spec):
             proxy.variables.append((w, crossover.frequency, crossover.frequency / 1.5, crossover.frequency * 1.5))
             proxy.equalities.append(imag / size)
             proxy.inequalities.append(-real * factor - 1.0)
-        proxy.inequalities.extend(_sector(loop, evidence, 1.05 / factor, 20.0))
         return proxy
 
 
@@ -106,7 +82,7 @@ class PhaseMarginSpec(Spec):
     """Phase margin at the valve input ≥ ``limit`` degrees.
 
     Proxy: at every gain crossover ωc, a decision variable with ``|L(jωc)|² = 1`` and
-    ``Re L(jωc) ≥ −cos(limit)``; on a grid, L stays out of ``|L| > 1``, ``|∠L + 180°| < 0.9·limit``.
+    ``Re L(jωc) ≥ −cos(limit)`` (exact at the optimum).
     """
 
     kind: ClassVar[str] = "phase_margin"
@@ -125,7 +101,6 @@ class PhaseMarginSpec(Spec):
             proxy.variables.append((w, crossover.frequency, crossover.frequency / 2, crossover.frequency * 2))
             proxy.equalities.append(_squared(value) - 1.0)
             proxy.inequalities.append(-value[0] - math.cos(math.radians(self.limit)))
-        proxy.inequalities.extend(_sector(loop, evidence, 1.0, 0.9 * self.limit))
         return proxy
 
 
