@@ -37,3 +37,9 @@ def appendix1_servo() -> ValveControlledServo:
 def section_7_1_servo() -> ValveControlledServo:
     """§7.1 base servo with an ideal (static) valve."""
     return rydberg_section_7_1_servo()
+
+
+@pytest.fixture(scope="session")
+def section_7_1_builder():
+    """The §7.1 servo builder, for module-scoped fixtures that vary the valve."""
+    return rydberg_section_7_1_servo

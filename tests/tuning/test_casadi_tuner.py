@@ -1,7 +1,6 @@
 """The CasADi tuner: Appendix 1, stabilising feedbacks, robust scenarios, infeasibility, LTI plants."""
 
 import dataclasses
-import math
 
 import control
 import pytest

@@ -22,6 +22,10 @@ from workbench.errors import ParameterError
 from workbench.specs.base import Evidence, Proxy, Spec
 
 
+#: |T|² at the −3 dB bandwidth, as :func:`workbench.analysis.frequency.bandwidth` measures it
+HALF_POWER = 10 ** (-6 / 20)
+
+
 def _squared(pair):
     return pair[0] ** 2 + pair[1] ** 2
 
@@ -148,7 +152,7 @@ class DiskMarginSpec(Spec):
 
 @dataclass(frozen=True, kw_only=True)
 class BandwidthSpec(Spec):
-    """Closed-loop −3 dB bandwidth of position/reference ≥ ``limit`` rad/s. Proxy: ``|T|² ≥ ½`` at the limit and half of it."""
+    """Closed-loop −3 dB bandwidth of position/reference ≥ ``limit`` rad/s. Proxy: ``|T| ≥ −3 dB`` at the limit and half of it."""
 
     kind: ClassVar[str] = "bandwidth_min"
     unit: ClassVar[str] = "rad/s"
@@ -158,12 +162,12 @@ class BandwidthSpec(Spec):
         return evidence.analysis.bandwidth
 
     def proxy(self, loop, evidence: Evidence) -> Proxy:
-        return Proxy(inequalities=[0.5 - _squared(loop.tracking_response(w)) for w in (self.limit / 2, self.limit)])
+        return Proxy(inequalities=[HALF_POWER - _squared(loop.tracking_response(w)) for w in (self.limit / 2, self.limit)])
 
 
 @dataclass(frozen=True, kw_only=True)
 class MaximumBandwidthSpec(Spec):
-    """Closed-loop −3 dB bandwidth ≤ ``limit`` rad/s (e.g. to stay below structural modes). Proxy: ``|T(j·limit)|² ≤ ½``."""
+    """Closed-loop −3 dB bandwidth ≤ ``limit`` rad/s (e.g. to stay below structural modes). Proxy: ``|T(j·limit)| ≤ −3 dB``."""
 
     kind: ClassVar[str] = "bandwidth_max"
     unit: ClassVar[str] = "rad/s"
@@ -173,7 +177,7 @@ class MaximumBandwidthSpec(Spec):
         return evidence.analysis.bandwidth
 
     def proxy(self, loop, evidence: Evidence) -> Proxy:
-        return Proxy(inequalities=[_squared(loop.tracking_response(self.limit)) - 0.5])
+        return Proxy(inequalities=[_squared(loop.tracking_response(self.limit)) - HALF_POWER])
 
 
 @dataclass(frozen=True, kw_only=True)
