@@ -57,11 +57,11 @@ def evaluate(system: control.StateSpace, omega: np.ndarray | float) -> np.ndarra
     omega = np.atleast_1d(np.asarray(omega, dtype=float))
     dt = sample_time(system)
     points = np.exp(1j * omega * dt) if dt else 1j * omega
-    eye = np.eye(a.shape[0])
-    values = np.empty(omega.shape, dtype=complex)
-    for k, point in enumerate(points):
-        values[k] = (c @ np.linalg.solve(point * eye - a, b))[0, 0] + d[0, 0] if a.size else d[0, 0]
-    return values
+    if not a.size:
+        return np.full(omega.shape, d[0, 0], dtype=complex)
+    matrices = points[:, None, None] * np.eye(a.shape[0]) - a  # one batched solve for all frequencies
+    solutions = np.linalg.solve(matrices, np.broadcast_to(b.astype(complex), (points.size,) + b.shape))
+    return (c @ solutions)[:, 0, 0] + d[0, 0]
 
 
 def continuous_poles_and_zeros(system: control.StateSpace) -> np.ndarray:
