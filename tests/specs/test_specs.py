@@ -112,8 +112,9 @@ def test_stiffness_and_bandwidth_proxies_agree_with_the_measure(scenario, eviden
     stiffness = StaticStiffnessSpec(limit=1e6).proxy(loop, evidence).inequalities[0]
     value = float(ca.Function("s", [p], [stiffness])(plain.parameter_vector))
     assert value == pytest.approx(1e6 / analysis.static_stiffness - 1, rel=1e-6)
-    bandwidth = BandwidthSpec(limit=analysis.bandwidth).proxy(loop, evidence).inequalities[-1]
-    assert float(ca.Function("b", [p], [bandwidth])(plain.parameter_vector)) == pytest.approx(0.0, abs=1e-9)
+    bandwidth = BandwidthSpec(limit=analysis.bandwidth).proxy(loop, evidence).inequalities[0]
+    at_limit = np.asarray(ca.Function("b", [p], [bandwidth])(plain.parameter_vector)).ravel()[-1]
+    assert at_limit == pytest.approx(0.0, abs=1e-9)
 
 
 @pytest.mark.parametrize("build", [

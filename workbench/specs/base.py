@@ -46,7 +46,8 @@ class Evidence:
 class Proxy:
     """Smooth constraints ``inequalities ≤ 0`` and ``equalities = 0`` over parameters and extra variables.
 
-    ``variables`` are (symbol, initial, lower, upper) of extra decision variables.
+    Each entry is a CasADi scalar or vector (every element a constraint); ``variables`` are
+    (symbol, initial, lower, upper) of extra decision variables.
     """
 
     inequalities: list = field(default_factory=list)

@@ -121,8 +121,8 @@ class SensitivityPeakSpec(Spec):
         return _peak(evidence.analysis.loop.open_loop, lambda l: 1.0 / abs(1.0 + l))[0]
 
     def proxy(self, loop, evidence: Evidence) -> Proxy:
-        return Proxy(inequalities=[1.0 - self.limit**2 * _squared(loop.sensitivity_denominator(w))
-                                   for w in _window(evidence.analysis.loop.open_loop, evidence)])
+        grid = _window(evidence.analysis.loop.open_loop, evidence)
+        return Proxy(inequalities=[1.0 - self.limit**2 * _squared(loop.sensitivity_denominator(grid))])
 
 
 @dataclass(frozen=True, kw_only=True)
@@ -143,11 +143,8 @@ class DiskMarginSpec(Spec):
         return 1.0 / peak
 
     def proxy(self, loop, evidence: Evidence) -> Proxy:
-        inequalities = []
-        for w in _window(evidence.analysis.loop.open_loop, evidence):
-            real, imag = loop.open_loop_response(w)
-            inequalities.append(self.limit**2 * ((1 - real) ** 2 + imag**2) / 4 - ((1 + real) ** 2 + imag**2))
-        return Proxy(inequalities=inequalities)
+        real, imag = loop.open_loop_response(_window(evidence.analysis.loop.open_loop, evidence))
+        return Proxy(inequalities=[self.limit**2 * ((1 - real) ** 2 + imag**2) / 4 - ((1 + real) ** 2 + imag**2)])
 
 
 @dataclass(frozen=True, kw_only=True)
@@ -162,7 +159,7 @@ class BandwidthSpec(Spec):
         return evidence.analysis.bandwidth
 
     def proxy(self, loop, evidence: Evidence) -> Proxy:
-        return Proxy(inequalities=[HALF_POWER - _squared(loop.tracking_response(w)) for w in (self.limit / 2, self.limit)])
+        return Proxy(inequalities=[HALF_POWER - _squared(loop.tracking_response(np.array([self.limit / 2, self.limit])))])
 
 
 @dataclass(frozen=True, kw_only=True)
@@ -177,7 +174,7 @@ class MaximumBandwidthSpec(Spec):
         return evidence.analysis.bandwidth
 
     def proxy(self, loop, evidence: Evidence) -> Proxy:
-        return Proxy(inequalities=[_squared(loop.tracking_response(self.limit)) - HALF_POWER])
+        return Proxy(inequalities=[_squared(loop.tracking_response(np.array([self.limit]))) - HALF_POWER])
 
 
 @dataclass(frozen=True, kw_only=True)
@@ -218,8 +215,7 @@ class DynamicComplianceSpec(Spec):
         return float(np.max(1.0 / evidence.analysis.dynamic_stiffness(self._grid())))
 
     def proxy(self, loop, evidence: Evidence) -> Proxy:
-        grid = self._grid()[::10]
-        return Proxy(inequalities=[_squared(loop.compliance_response(w)) / self.limit**2 - 1.0 for w in grid])
+        return Proxy(inequalities=[_squared(loop.compliance_response(self._grid()[::10])) / self.limit**2 - 1.0])
 
 
 @dataclass(frozen=True, kw_only=True)

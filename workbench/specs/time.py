@@ -10,6 +10,7 @@ import math
 from dataclasses import dataclass
 from typing import ClassVar
 
+import casadi as ca
 import numpy as np
 
 from workbench.errors import ParameterError
@@ -42,7 +43,7 @@ class OvershootSpec(Spec):
 
     def proxy(self, loop, evidence: Evidence) -> Proxy:
         positions = loop.step_rollout(1.0, self.horizon, 400)
-        return Proxy(inequalities=[(y - 1.0) / self.limit - 1.0 for y in positions[::4]])
+        return Proxy(inequalities=[(ca.vertcat(*positions[::4]) - 1.0) / self.limit - 1.0])
 
 
 @dataclass(frozen=True, kw_only=True)

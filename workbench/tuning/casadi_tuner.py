@@ -22,7 +22,8 @@ from workbench.specs.base import Proxy
 from workbench.tuning.problem import TuningProblem, TuningResult
 from workbench.tuning.symbolic_loop import symbolic_loop
 
-IPOPT = {"print_level": 0, "max_iter": 300, "tol": 1e-9, "acceptable_tol": 1e-6, "sb": "yes"}
+IPOPT = {"print_level": 0, "max_iter": 300, "tol": 1e-9, "acceptable_tol": 1e-6, "sb": "yes",
+         "hessian_approximation": "limited-memory"}
 
 
 @dataclass
@@ -107,8 +108,9 @@ class CasadiTuner:
                 proxy = spec.proxy(loop, evidence) or Proxy()
                 extra = [v[0] for v in proxy.variables]
                 to_opti = ca.Function("proxy", [p_sym, ca.vertcat(*extra) if extra else ca.SX(0, 1)],
-                                      [ca.vertcat(*proxy.inequalities) if proxy.inequalities else ca.SX(0, 1),
-                                       ca.vertcat(*proxy.equalities) if proxy.equalities else ca.SX(0, 1)])
+                                      [ca.vertcat(*map(ca.vec, proxy.inequalities)) if proxy.inequalities
+                                       else ca.SX(0, 1),
+                                       ca.vertcat(*map(ca.vec, proxy.equalities)) if proxy.equalities else ca.SX(0, 1)])
                 variables = opti.variable(len(extra)) if extra else ca.MX(0, 1)
                 for k, (_, initial, low, high) in enumerate(proxy.variables):
                     opti.subject_to(opti.bounded(low, variables[k], high))
@@ -150,8 +152,9 @@ class CasadiTuner:
             real, imag = loop.position_loop_response(omega)
             expression = omega * ca.sqrt(real**2 + imag**2)
         elif kind == "tracking_error":
-            positions = loop.step_rollout(1.0, problem.objective.horizon, 200)
-            expression = problem.objective.horizon / 200 * ca.sum1(ca.vertcat(*[(1 - y) ** 2 for y in positions]))
+            crossover = evidence.analysis.phase_margin.frequency
+            centre = crossover if math.isfinite(crossover) else 1.0
+            expression = loop.step_error_energy(np.logspace(math.log10(centre) - 3, math.log10(centre) + 3, 241))
         else:
             return None
         value = ca.Function("term", [p_sym], [expression])
@@ -190,7 +193,7 @@ class CasadiTuner:
         starts = [start] + self._random_starts(problem, start)
         best, iterations, retries = None, 0, 0
         for initial in starts:
-            values, margin = initial, self.initial_margin
+            values, margin, previous = initial, self.initial_margin, math.inf
             for attempt in range(self.max_retries + 1):
                 built = self._build(problem, values, margin, elastic=False)
                 solution, solved = self._solve(built)
@@ -206,8 +209,10 @@ class CasadiTuner:
                              values, verdicts, self._active(built, solution))
                 if best is None or self._better(candidate, best, problem):
                     best = candidate
-                if candidate[0] and not self._at_window_edge(built, solution):
+                stalled = abs(candidate[1] - previous) <= 1e-6 * max(abs(candidate[1]), 1.0)
+                if candidate[0] and (stalled or not self._at_window_edge(built, solution)):
                     break
+                previous = candidate[1]
                 retries += 1
                 if not candidate[0]:
                     margin += self.tightening

@@ -96,11 +96,12 @@ class Objective:
     Attributes
     ----------
     kind : {"loop_gain", "tracking_error", "gains"}
-        Maximise the worst-scenario loop gain K_v (the book's design goal); minimise the integral
-        squared error of the linear step response over ``horizon`` s; or minimise the scaled
-        parameter values (the gentlest design that meets the specs).
+        Maximise the worst-scenario loop gain K_v (the book's design goal); minimise the summed
+        integral squared error of the linear unit-step responses (infinite horizon, by Parseval
+        on the frequency response); or minimise the scaled parameter values (the gentlest
+        design that meets the specs).
     horizon : float
-        s, for ``tracking_error``.
+        s, the step-response horizon reports and baselines use with ``tracking_error``.
     """
 
     kind: str = "loop_gain"

@@ -9,6 +9,7 @@ response ``G(jω) = C·(jωI − A)⁻¹·B + D`` is computed from the real 2n-b
 
 from __future__ import annotations
 
+import math
 from dataclasses import dataclass
 
 import casadi as ca
@@ -68,22 +69,41 @@ class SymbolicLoop:
     tracking_output: ca.DM
 
     def _plant(self, output: str, input: str, omega):
-        """Plant response: exact (numpy) at a numeric ω, a balanced symbolic solve at a symbolic ω."""
+        """Plant response as (Re, Im): exact numpy values (1×N DM) for numeric ω (scalar or array), a
+        balanced symbolic solve for a symbolic scalar ω."""
         channel = siso(self.plant, output, input)
-        if not isinstance(omega, (ca.SX, ca.MX)):
-            value = evaluate(channel, omega)[0]
-            return float(value.real), float(value.imag)
-        a = np.asarray(channel.A, dtype=float)
-        _, (scaling, _) = matrix_balance(a, permute=False, separate=True)
-        return response(ca.DM(a * scaling[None, :] / scaling[:, None]),
-                        ca.DM(np.asarray(channel.B, dtype=float) / scaling[:, None]),
-                        ca.DM(np.asarray(channel.C, dtype=float) * scaling[None, :]),
-                        ca.DM(np.asarray(channel.D, dtype=float)), omega)
+        if isinstance(omega, (ca.SX, ca.MX)):
+            a = np.asarray(channel.A, dtype=float)
+            _, (scaling, _) = matrix_balance(a, permute=False, separate=True)
+            return response(ca.DM(a * scaling[None, :] / scaling[:, None]),
+                            ca.DM(np.asarray(channel.B, dtype=float) / scaling[:, None]),
+                            ca.DM(np.asarray(channel.C, dtype=float) * scaling[None, :]),
+                            ca.DM(np.asarray(channel.D, dtype=float)), omega)
+        values = evaluate(channel, np.atleast_1d(omega))
+        return ca.DM(values.real).T, ca.DM(values.imag).T
 
-    def _controller(self, signal: str, omega: float):
+    def _controller(self, signal: str, omega):
+        """Controller response from ``signal`` as (Re, Im), 1×N for numeric ω.
+
+        With a constant Ac (filter constants fixed, gains tunable) the resolvent ``(jωI − Ac)⁻¹``
+        is numeric and the response is one symbolic product for all frequencies.
+        """
         a, b, c, d = self.controller_matrices
         k = self.signals.index(signal)
-        return response(a, b[:, k], c, d[:, k], omega)
+        bk, dk = b[:, k], d[:, k]
+        if isinstance(omega, (ca.SX, ca.MX)) or not a.is_constant():
+            pairs = [response(a, bk, c, dk, w) for w in (np.atleast_1d(omega) if not isinstance(
+                omega, (ca.SX, ca.MX)) else [omega])]
+            return ca.horzcat(*[pr[0] for pr in pairs]), ca.horzcat(*[pr[1] for pr in pairs])
+        omega = np.atleast_1d(np.asarray(omega, dtype=float))
+        n = a.shape[0]
+        ones = ca.DM.ones(1, omega.size)
+        if n == 0:
+            return dk @ ones, 0.0 * (dk @ ones)
+        resolvent = np.linalg.inv(1j * omega[:, None, None] * np.eye(n) - np.asarray(ca.evalf(a)))
+        weights = resolvent.reshape(omega.size, n * n).T  # row-major (i, j) pairs × frequencies
+        products = ca.reshape((c.T @ bk.T).T, 1, n * n)  # c_i·b_j in the same (i, j) order
+        return products @ ca.DM(weights.real) + dk @ ones, products @ ca.DM(weights.imag)
 
     def open_loop_response(self, omega: float):
         """(Re, Im) of L(jω)."""
@@ -128,6 +148,18 @@ class SymbolicLoop:
         through = _multiply(self._plant("position", "current", omega), current)
         direct = self._plant("position", "load_force", omega)
         return direct[0] + through[0], direct[1] + through[1]
+
+    def step_error_energy(self, omega: np.ndarray):
+        """Infinite-horizon ISE of the unit step, ``∫₀^∞ e(t)² dt = (1/π)∫₀^∞ |1 − T(jω)|²/ω² dω`` (Parseval),
+        by the trapezoidal rule in ln ω over ``omega`` (which must span the loop's dynamics)."""
+        omega = np.asarray(omega, dtype=float)
+        real, imag = self.tracking_response(omega)
+        integrand = ((1.0 - real) ** 2 + imag**2) / ca.DM(omega).T  # the integrand times ω: d(ln ω)
+        steps = np.diff(np.log(omega))
+        weights = np.zeros(omega.size)
+        weights[:-1] += steps / 2
+        weights[1:] += steps / 2
+        return (integrand @ ca.DM(weights))[0, 0] / math.pi
 
     def step_rollout(self, step: float, duration: float, count: int):
         """Position samples of the linear closed loop for a reference step, trapezoidal rule (``count`` steps)."""
