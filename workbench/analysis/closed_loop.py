@@ -13,6 +13,7 @@ Named loop-breaking points:
 
 from __future__ import annotations
 
+import functools
 import math
 from dataclasses import dataclass, field, replace
 
@@ -61,7 +62,7 @@ class ClosedLoop:
     plant: control.StateSpace
     controller: control.StateSpace
 
-    @property
+    @functools.cached_property
     def system(self) -> control.StateSpace:
         outputs = list(self.plant.output_labels) + ["current"]
         return control.interconnect([self.plant, self.controller], inplist=["reference", "load_force"],
@@ -72,7 +73,7 @@ class ClosedLoop:
         """A SISO closed-loop channel, e.g. ``("position", "load_force")``."""
         return siso(self.system, output, input)
 
-    @property
+    @functools.cached_property
     def open_loop(self) -> control.StateSpace:
         """``L(s)`` broken at the valve input (the loop of the margins)."""
         return self.broken_at("valve_input")

@@ -22,8 +22,7 @@ from workbench.specs.base import Proxy
 from workbench.tuning.problem import TuningProblem, TuningResult
 from workbench.tuning.symbolic_loop import symbolic_loop
 
-IPOPT = {"print_level": 0, "max_iter": 300, "tol": 1e-9, "acceptable_tol": 1e-6, "sb": "yes",
-         "hessian_approximation": "limited-memory"}
+IPOPT = {"print_level": 0, "max_iter": 300, "tol": 1e-9, "acceptable_tol": 1e-6, "sb": "yes"}
 
 
 @dataclass
@@ -140,7 +139,10 @@ class CasadiTuner:
         if slacks:
             cost = 1e-3 * cost + ca.sum1(ca.vertcat(*[s for _, s in slacks]))
         opti.minimize(cost)
-        opti.solver("ipopt", {"print_time": False}, IPOPT)
+        # exact Hessians for the small margin problems; L-BFGS where the Parseval ISE (hundreds of
+        # frequency points per scenario) makes second derivatives expensive
+        hessian = "limited-memory" if problem.objective.kind == "tracking_error" else "exact"
+        opti.solver("ipopt", {"print_time": False}, {**IPOPT, "hessian_approximation": hessian})
         return _Built(opti, z, guesses, hard, slacks, objective, windows)
 
     @staticmethod

@@ -41,6 +41,27 @@ def _balanced(a, b, c, d, at: ca.Function):
     return left @ a @ right, left @ b, c @ right, d
 
 
+def _modal_response(channel: control.StateSpace, omega):
+    """(Re, Im) of a numeric SISO system at a symbolic ω: ``Σ r_k/(jω − λ_k) + D`` from the eigen-decomposition
+    (cheap to differentiate); a balanced symbolic solve if the eigenvectors are ill-conditioned."""
+    a = np.asarray(channel.A, dtype=float)
+    b, c = np.asarray(channel.B, dtype=float), np.asarray(channel.C, dtype=float)
+    d = float(np.asarray(channel.D)[0, 0])
+    eigenvalues, vectors = np.linalg.eig(a)
+    if np.linalg.cond(vectors) > 1e8:
+        _, (scaling, _) = matrix_balance(a, permute=False, separate=True)
+        return response(ca.DM(a * scaling[None, :] / scaling[:, None]), ca.DM(b / scaling[:, None]),
+                        ca.DM(c * scaling[None, :]), ca.DM(d), omega)
+    residues = (c @ vectors).ravel() * np.linalg.solve(vectors, b).ravel()
+    real, imag = d, 0.0
+    for residue, pole in zip(residues, eigenvalues):
+        # residue/(jω − pole) with pole = σ + jν: multiply by the conjugate of (−σ + j(ω − ν))
+        denominator = pole.real**2 + (omega - pole.imag) ** 2
+        real = real + (-residue.real * pole.real + residue.imag * (omega - pole.imag)) / denominator
+        imag = imag + (-residue.imag * pole.real - residue.real * (omega - pole.imag)) / denominator
+    return real, imag
+
+
 def _multiply(x, y):
     return x[0] * y[0] - x[1] * y[1], x[0] * y[1] + x[1] * y[0]
 
@@ -73,12 +94,7 @@ class SymbolicLoop:
         balanced symbolic solve for a symbolic scalar ω."""
         channel = siso(self.plant, output, input)
         if isinstance(omega, (ca.SX, ca.MX)):
-            a = np.asarray(channel.A, dtype=float)
-            _, (scaling, _) = matrix_balance(a, permute=False, separate=True)
-            return response(ca.DM(a * scaling[None, :] / scaling[:, None]),
-                            ca.DM(np.asarray(channel.B, dtype=float) / scaling[:, None]),
-                            ca.DM(np.asarray(channel.C, dtype=float) * scaling[None, :]),
-                            ca.DM(np.asarray(channel.D, dtype=float)), omega)
+            return _modal_response(channel, omega)
         values = evaluate(channel, np.atleast_1d(omega))
         return ca.DM(values.real).T, ca.DM(values.imag).T
 
