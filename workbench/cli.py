@@ -1,16 +1,20 @@
 """The ``workbench`` command line. The only module that knows about argv, exit codes and the terminal.
 
-Exit codes: 0 success; 2 bad input (one line on stderr, no traceback).
+Exit codes: 0 every hard spec met; 1 a hard spec failed or the problem is infeasible (the report
+is still written); 2 bad input (one line on stderr, no traceback); 3 an internal error (a bug:
+one line on stderr, please report it).
 """
 
 from __future__ import annotations
 
 import argparse
 import dataclasses
+import json
 import sys
+from pathlib import Path
 
-from workbench import __version__, controllers, plants
-from workbench.errors import WorkbenchError
+from workbench import __version__, controllers, plants, specs
+from workbench.errors import DesignFileError, WorkbenchError
 
 #: the public building blocks, in the order an engineer assembles them
 MODELS = (
@@ -21,12 +25,15 @@ MODELS = (
     controllers.VelocityFeedback, controllers.AccelerationFeedback, controllers.PressureFeedback,
     controllers.ServoController,
 )
+DESIGN_FOLDERS = (Path("designs"), Path("designs") / "examples")
 
 
 def describe(model: type) -> str:
-    """One block of text: the model's summary line and its parameters with defaults (tunable ones with units)."""
+    """One block of text: the model's summary line and its parameters (with units where the design file has them)."""
+    from workbench.design import UNITS
     summary = (model.__doc__ or "").strip().splitlines()[0]
-    units = getattr(model, "parameter_units", {})
+    units = UNITS.get(model, {})
+    tunable = getattr(model, "parameter_units", {})
     lines = [f"{model.__name__}: {summary}"]
     for field in dataclasses.fields(model):
         if field.default is not dataclasses.MISSING:
@@ -35,13 +42,142 @@ def describe(model: type) -> str:
             default = f" = {field.default_factory.__name__}()"
         else:
             default = " (required)"
-        unit = f" [{units[field.name]}, tunable]" if field.name in units else ""
-        lines.append(f"    {field.name}{default}{unit}")
+        unit = f" [{units[field.name] or '-'}]" if field.name in units else ""
+        lines.append(f"    {field.name}{default}{unit}{' tunable' if field.name in tunable else ''}")
     return "\n".join(lines)
 
 
-def command_list(arguments: argparse.Namespace) -> int:
-    print("\n\n".join(describe(model) for model in MODELS))
+def describe_spec(cls) -> str:
+    summary = (cls.__doc__ or "").strip().splitlines()[0]
+    return f"spec {cls.kind} [{cls.unit or '-'}, {cls.sense}]: {summary}"
+
+
+class Terminal:
+    """Where output goes: progress and errors to stderr, results to stdout; ``quiet`` silences progress."""
+
+    def __init__(self, quiet: bool):
+        self.quiet = quiet
+
+    def progress(self, message: str) -> None:
+        if not self.quiet:
+            print(f"workbench: {message}", file=sys.stderr, flush=True)
+
+    @staticmethod
+    def out(text: str) -> None:
+        print(text)
+
+
+def _number(value) -> str:
+    """4 significant digits; the JSON strings "inf"/"nan" as they are."""
+    return value if isinstance(value, str) else f"{value:.4g}"
+
+
+def _results_summary(results: dict) -> str:
+    loop = results["loop"]
+    lines = [f"{results['design']['name']}: {'PASS' if results['passed'] else 'FAIL'}",
+             f"  K_v = {_number(loop['K_v'])} 1/s, gain margin = {_number(loop['gain_margin_db'])} dB, "
+             f"phase margin = {_number(loop['phase_margin_deg'])} deg, bandwidth = {_number(loop['bandwidth_rad_s'])} "
+             f"rad/s, static stiffness = {_number(loop['static_stiffness_N_per_m'])} N/m"]
+    for spec in results["specs"]:
+        if spec["kind"] == "closed_loop_stable":
+            continue
+        lines.append(f"  {'ok  ' if spec['passed'] else 'FAIL'} {spec['kind']:20s} {spec['scenario']:12s} "
+                     f"{_number(spec['value'])} vs {_number(spec['limit'])} {spec['unit']} "
+                     f"({'hard' if spec['hard'] else 'soft'})")
+    return "\n".join(lines)
+
+
+def command_run(arguments, terminal: Terminal, tune: bool) -> int:
+    from workbench.design import load_design
+    from workbench.report import write_report
+    from workbench.files import write_atomic
+    from workbench.results import finite_json
+    from workbench.run import run_design
+    design = load_design(arguments.design)
+    results = finite_json(run_design(design, tune=tune, progress=terminal.progress))
+    directory = Path(arguments.output) if arguments.output else Path("reports") / design.name
+    write_atomic(directory / "results.json", json.dumps(results, indent=1, ensure_ascii=False))
+    write_report(results, directory)
+    terminal.progress(f"wrote {directory / 'index.html'} and {directory / 'results.json'}")
+    terminal.out(json.dumps(results, indent=1, ensure_ascii=False) if arguments.json else _results_summary(results))
+    return 0 if results["passed"] else 1
+
+
+def command_size(arguments, terminal: Terminal) -> int:
+    from workbench.design import load_design
+    design = load_design(arguments.design)
+    if design.sizing is None:
+        raise DesignFileError(f"{arguments.design}: has no [requirements] to size from")
+    if arguments.json:
+        terminal.out(json.dumps([dataclasses.asdict(step) for step in design.sizing.steps], indent=1))
+    else:
+        for step in design.sizing.steps:
+            note = f"   [{step.note}]" if step.note else ""
+            terminal.out(f"{step.symbol:15s} = {step.value:11.4g} {step.unit:11s} {step.formula}  ({step.reference}){note}")
+    return 0
+
+
+def _reproducible_designs() -> dict[str, Path]:
+    from workbench.design import load_design
+    found = {}
+    for folder in DESIGN_FOLDERS:
+        for path in sorted(folder.glob("*.toml")):
+            design = load_design(path)
+            if design.published:
+                found[design.name] = path
+    return found
+
+
+def command_reproduce(arguments, terminal: Terminal) -> int:
+    from workbench.design import load_design
+    from workbench.results import finite_json
+    from workbench.run import run_design
+    available = _reproducible_designs()
+    names = sorted(available) if arguments.all or not arguments.names else arguments.names
+    unknown = [name for name in names if name not in available]
+    if unknown:
+        raise DesignFileError(f"no reproducible design called {unknown[0]!r}; available: {sorted(available)}")
+    rows, failed = {}, False
+    for name in names:
+        design = load_design(available[name])
+        terminal.progress(f"reproducing {name}")
+        results = run_design(design, tune=design.tuner.enabled, progress=terminal.progress)
+        rows[name] = results["reproduction"]
+        failed |= any(not row["ok"] and not row["note"] for row in results["reproduction"])
+    if arguments.json:
+        terminal.out(json.dumps(finite_json(rows), indent=1, ensure_ascii=False))
+    else:
+        for name, table in rows.items():
+            terminal.out(f"{name}")
+            terminal.out(f"  {'quantity':32s} {'published':>11s} {'computed':>11s} {'rel.err':>8s}  ok")
+            for row in table:
+                computed = "-" if row["computed"] is None else f"{row['computed']:11.4g}"
+                error = "-" if row["rel_error"] is None else f"{row['rel_error']:8.2%}"
+                terminal.out(f"  {row['quantity']:32s} {row['published']:11.4g} {computed:>11s} {error:>8s}  "
+                             f"{'yes' if row['ok'] else 'NO '} {row['note']}")
+    return 1 if failed else 0
+
+
+def command_report(arguments, terminal: Terminal) -> int:
+    from workbench.report import write_report
+    path = Path(arguments.results)
+    if not path.is_file():
+        raise DesignFileError(f"{path}: no such results file")
+    try:
+        results = json.loads(path.read_text(encoding="utf-8"))
+    except (UnicodeDecodeError, json.JSONDecodeError) as error:
+        raise DesignFileError(f"{path}: not a results.json file ({error})") from error
+    if not isinstance(results, dict) or results.get("schema") != "workbench.results/1":
+        raise DesignFileError(f"{path}: not a workbench results file (schema workbench.results/1 expected)")
+    directory = Path(arguments.output) if arguments.output else path.parent
+    write_report(results, directory)
+    terminal.progress(f"wrote {directory / 'index.html'}")
+    return 0 if results.get("passed") else 1
+
+
+def command_list(arguments, terminal: Terminal) -> int:
+    blocks = [describe(model) for model in MODELS] + [describe_spec(cls) for cls in specs.SPECS.values()]
+    terminal.out("\n\n".join(blocks))
     return 0
 
 
@@ -49,19 +185,51 @@ def build_parser() -> argparse.ArgumentParser:
     parser = argparse.ArgumentParser(prog="workbench", description="Controller design for electro-hydraulic servos.")
     parser.add_argument("--version", action="version", version=f"workbench {__version__}")
     commands = parser.add_subparsers(dest="command", required=True)
-    commands.add_parser("list", help="available plant and controller models and their parameters (SI units)").set_defaults(
-        run=command_list)
+    for name, help_text, tune in (("tune", "size (if requirements are given), tune, certify, write the report", True),
+                                  ("analyse", "certify the design with its given gains and write the report", False)):
+        command = commands.add_parser(name, help=help_text)
+        command.add_argument("design", help="TOML design file")
+        command.add_argument("-o", "--output", help="report folder (default reports/<design name>/)")
+        command.add_argument("--json", action="store_true", help="print results.json to stdout")
+        command.add_argument("--quiet", action="store_true", help="no progress messages")
+        command.set_defaults(run=lambda a, t, tune=tune: command_run(a, t, tune))
+    size = commands.add_parser("size", help="the Appendix-1 sizing derivation only")
+    size.add_argument("design")
+    size.add_argument("--json", action="store_true")
+    size.add_argument("--quiet", action="store_true")
+    size.set_defaults(run=command_size)
+    reproduce = commands.add_parser("reproduce", help="run the textbook reproductions: published vs computed")
+    reproduce.add_argument("names", nargs="*", help="design names (default: all)")
+    reproduce.add_argument("--all", action="store_true")
+    reproduce.add_argument("--json", action="store_true")
+    reproduce.add_argument("--quiet", action="store_true")
+    reproduce.set_defaults(run=command_reproduce)
+    report = commands.add_parser("report", help="re-render index.html from a results.json")
+    report.add_argument("results")
+    report.add_argument("-o", "--output")
+    report.add_argument("--quiet", action="store_true")
+    report.set_defaults(run=command_report)
+    listing = commands.add_parser("list", help="plants, controllers and specs with their parameters and units")
+    listing.add_argument("--quiet", action="store_true")
+    listing.set_defaults(run=command_list)
     return parser
 
 
 def main(argv: list[str] | None = None) -> int:
     """Entry point of the console script; returns the exit code."""
     arguments = build_parser().parse_args(argv)
+    terminal = Terminal(getattr(arguments, "quiet", False))
     try:
-        return arguments.run(arguments)
+        return arguments.run(arguments, terminal)
     except WorkbenchError as error:
         print(f"workbench: error: {error}", file=sys.stderr)
         return 2
+    except KeyboardInterrupt:
+        print("workbench: interrupted", file=sys.stderr)
+        return 130
+    except Exception as error:  # a bug: one line, no traceback (WORKBENCH_DEBUG is not consulted on purpose)
+        print(f"workbench: internal error: {type(error).__name__}: {error}", file=sys.stderr)
+        return 3
 
 
 if __name__ == "__main__":

@@ -69,14 +69,16 @@ def test_verdicts_come_from_the_independent_analysis(p_design):
 
 
 def test_conflicting_hard_specs_are_named_with_a_compromise():
-    """P control cannot give both Am ≥ 6 dB and 5e6 N/m with Kc0 = 1.2e-11: no crash, both specs named."""
+    """P control cannot give both Am ≥ 6 dB and 5e6 N/m with Kc0 = 1.2e-11: no crash, both specs named;
+    the compromise keeps the margin (6.0 dB) and reports the stiffness failed at ≈ 4.0e6 N/m."""
     problem = TuningProblem(controller=P_ONLY, scenarios=(Scenario.at(appendix1(), 0.5),),
                             specs=(GainMarginSpec(limit=6.0), StaticStiffnessSpec(limit=5e6)))
     result = CasadiTuner().tune(problem)
     assert not result.success
-    assert set(result.conflicting) == {"gain_margin @ x = 0.5 m", "static_stiffness @ x = 0.5 m"}
+    assert result.conflicting == ("static_stiffness @ x = 0.5 m", "gain_margin @ x = 0.5 m")
     assert "infeasible" in result.message
-    assert 0.01 < result.values["pid.kp"] < 10.0
+    assert result.worst("gain_margin").value == pytest.approx(6.0, abs=0.1)
+    assert result.worst("static_stiffness").value == pytest.approx(4.0e6, rel=0.01)
 
 
 LOW_LEAKAGE_SPECS = (GainMarginSpec(limit=6.0), PhaseMarginSpec(limit=45.0), BandwidthSpec(limit=12.0),

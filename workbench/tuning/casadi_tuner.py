@@ -6,7 +6,8 @@ constraint; soft: a slack penalised in the objective). After every solve the des
 certified by the exact analysis; when a hard spec fails that its proxy claimed met, the
 proxies are rebuilt at the new design's critical frequencies and tightened, and the problem is
 solved again. If the specs cannot all be met, an elastic problem (every hard constraint with a
-non-negative slack) finds the best compromise and names the conflicting specs.
+non-negative slack) finds the best compromise and names the conflicting specs; stability-margin
+slacks weigh 100× more, so a compromise gives up performance (stiffness, bandwidth) before margin.
 """
 
 from __future__ import annotations
@@ -22,6 +23,10 @@ from workbench.specs.base import Proxy
 from workbench.tuning.problem import TuningProblem, TuningResult
 from workbench.tuning.symbolic_loop import symbolic_loop
 
+#: spec kinds a compromise must not trade away: their elastic slacks cost this much more
+SAFETY = ("gain_margin", "phase_margin", "disk_margin", "sensitivity_peak")
+SAFETY_WEIGHT = 100.0
+
 IPOPT = {"print_level": 0, "max_iter": 300, "tol": 1e-9, "acceptable_tol": 1e-6, "sb": "yes"}
 
 
@@ -33,7 +38,7 @@ class _Built:
     z: ca.MX
     guesses: list
     hard: list          # (name, expression) of hard proxy inequalities
-    slacks: list        # (name, slack) of elastic hard constraints
+    slacks: list        # (name, slack, g, weight) of elastic hard constraints
     objective_value: object
     windows: list       # (variable, low, high) of proxy frequency variables
 
@@ -130,14 +135,17 @@ class CasadiTuner:
                         opti.subject_to(slack >= 0)
                         opti.subject_to(g + (margin if spec.hard else 0.0) <= slack)
                         guesses.append((slack, 1.0))
-                        (slacks if spec.hard else penalties).append((name, slack))
+                        if spec.hard:
+                            slacks.append((name, slack, g, SAFETY_WEIGHT if spec.kind in SAFETY else 1.0))
+                        else:
+                            penalties.append((name, slack))
             gains.append(self._objective_term(problem, loop, evidence, p_sym, z, z_sym, values))
         objective = self._combine(problem, opti, gains, guesses)
         cost = objective
         if penalties:
             cost = cost + self.soft_weight * ca.sum1(ca.vertcat(*[s for _, s in penalties]))
         if slacks:
-            cost = 1e-3 * cost + ca.sum1(ca.vertcat(*[s for _, s in slacks]))
+            cost = 1e-3 * cost + ca.sum1(ca.vertcat(*[weight * slack for _, slack, _, weight in slacks]))
         opti.minimize(cost)
         # exact Hessians for the small margin problems; L-BFGS where the Parseval ISE (hundreds of
         # frequency points per scenario) makes second derivatives expensive
@@ -282,11 +290,12 @@ class CasadiTuner:
         controller = problem.controller.with_values(dict(zip([p.name for p in parameters], values)))
         verdicts = problem.certify(controller)
         violated = sorted({f"{v.kind} @ {v.scenario}" for v in verdicts if v.hard and not v.passed})
-        slack_names = sorted({name for name, s in built.slacks if float(solution.value(s)) > 1e-5})
-        conflicting = tuple(sorted(set(violated) | set(slack_names)))
-        binding = sorted({name for name, s in built.slacks}) if conflicting else []
-        message = ("infeasible: the hard specs cannot all be met; best compromise violates "
-                   + ", ".join(conflicting) + (f" (constraints in play: {', '.join(binding)})" if binding else ""))
+        binding = sorted({name for name, slack, g, _ in built.slacks
+                          if float(solution.value(g)) >= float(solution.value(slack)) - 1e-6} - set(violated))
+        conflicting = tuple(violated + binding)
+        message = ("infeasible: the hard specs cannot all be met; the best compromise keeps the stability margins "
+                   f"and violates {', '.join(violated) or 'none (certificate)'}"
+                   + (f", limited by {', '.join(binding)}" if binding else ""))
         return TuningResult(
             success=False, message=message, values=dict(zip([p.name for p in parameters], map(float, values))),
             verdicts=verdicts, iterations=iterations, wall_time_s=time.perf_counter() - clock,

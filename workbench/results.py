@@ -1,0 +1,200 @@
+"""results.json: the certified outcome of a design run, documented in ``workbench/report/schema.md``.
+
+Everything here is computed from the final design by the independent analysis (and the
+nonlinear simulation for the step response); the report renders this dictionary and nothing else.
+"""
+
+from __future__ import annotations
+
+import dataclasses
+import datetime
+import importlib.metadata
+import json
+import math
+import platform
+
+import control
+import numpy as np
+
+from workbench import __version__
+from workbench.analysis.closed_loop import LoopAnalysis
+from workbench.analysis.frequency import frequency_grid
+from workbench.analysis.references import Constant, Step
+from workbench.analysis.simulation import simulate
+from workbench.design import Design
+from workbench.specs.base import Verdict
+from workbench.tuning.problem import Scenario, TuningResult
+from workbench.tuning.studies import MonteCarloResult
+
+SCHEMA = "workbench.results/1"
+DEPENDENCIES = ("casadi", "control", "numpy", "scipy", "cvxpy", "osqp", "matplotlib", "pint", "jinja2")
+
+
+def finite_json(value):
+    """``value`` with non-finite floats as the strings "inf", "-inf", "nan" and numpy scalars as Python numbers."""
+    if isinstance(value, (float, np.floating)):
+        value = float(value)
+        return value if math.isfinite(value) else str(value)
+    if isinstance(value, (np.integer,)):
+        return int(value)
+    if isinstance(value, np.bool_):
+        return bool(value)
+    if isinstance(value, dict):
+        return {str(k): finite_json(v) for k, v in value.items()}
+    if isinstance(value, (list, tuple, np.ndarray)):
+        return [finite_json(v) for v in value]
+    return value
+
+
+def to_json(results: dict) -> str:
+    return json.dumps(finite_json(results), indent=1, ensure_ascii=False)
+
+
+def _parameters(obj) -> dict:
+    """Nested SI parameters of a frozen dataclass (plant parts), with a ``kind`` for each part."""
+    result = {"kind": type(obj).__name__}
+    for field in dataclasses.fields(obj):
+        value = getattr(obj, field.name)
+        if dataclasses.is_dataclass(value):
+            result[field.name] = _parameters(value)
+        elif isinstance(value, (int, float, str, bool, tuple)) or value is None:
+            result[field.name] = value
+    return result
+
+
+def loop_summary(analysis: LoopAnalysis) -> dict:
+    return {"K_v": analysis.K_v, "gain_margin_db": analysis.gain_margin.value_db,
+            "gain_margin_frequency_rad_s": analysis.gain_margin.frequency,
+            "phase_margin_deg": analysis.phase_margin.value_deg,
+            "phase_margin_frequency_rad_s": analysis.phase_margin.frequency,
+            "bandwidth_rad_s": analysis.bandwidth, "static_stiffness_N_per_m": analysis.static_stiffness,
+            "stable": analysis.stable}
+
+
+def _frequency_series(analysis: LoopAnalysis) -> tuple[np.ndarray, np.ndarray]:
+    loop = analysis.loop.open_loop
+    grid = frequency_grid(loop)
+    grid = grid[::max(1, grid.size // 400)]
+    return grid, np.asarray(control.frequency_response(loop, grid).complex).ravel()
+
+
+def series(design: Design, scenarios: tuple[Scenario, ...], analyses: list[LoopAnalysis], controller) -> dict:
+    """Figure data: Bode and Nyquist of the nominal loop, the step (linear vs nonlinear), dynamic stiffness."""
+    nominal, analysis = scenarios[0], analyses[0]
+    omega, response = _frequency_series(analysis)
+    bode = {"omega_rad_s": omega, "magnitude_db": 20 * np.log10(np.abs(response)),
+            "phase_deg": np.degrees(np.unwrap(np.angle(response))),
+            "gain_margin_db": analysis.gain_margin.value_db,
+            "gain_margin_frequency_rad_s": analysis.gain_margin.frequency,
+            "phase_margin_deg": analysis.phase_margin.value_deg,
+            "phase_margin_frequency_rad_s": analysis.phase_margin.frequency}
+    start = float(nominal.point.state[0])
+    nonlinear = simulate(design.servo, controller, Step(design.step, initial=start), design.duration,
+                         load_force=Constant(float(nominal.point.input[1])), initial=nominal.point)
+    channel = analysis.loop.channel("position", "reference")
+    times = nonlinear.time if not controller.sampled else np.arange(nonlinear.time.size) * controller.sample_time
+    linear = control.forced_response(channel, T=times, U=np.full(times.size, design.step)).outputs
+    overshoot = next((s.limit for s in design.specs if s.kind == "overshoot"), None)
+    stiffness_limit = next((s.limit for s in design.specs if s.kind == "static_stiffness"), None)
+    stiffness_omega = np.logspace(-1, 4, 300)
+    scenario_bode = []
+    if len(scenarios) > 1:
+        for scenario, other in zip(scenarios, analyses):
+            w, value = _frequency_series(other)
+            scenario_bode.append({"name": scenario.name, "omega_rad_s": w, "magnitude_db": 20 * np.log10(np.abs(value)),
+                                  "phase_deg": np.degrees(np.unwrap(np.angle(value)))})
+    return {
+        "bode": bode,
+        "nyquist": {"real": response.real, "imag": response.imag},
+        "step": {"time_s": times, "reference_m": nonlinear.reference - start, "linear_m": linear,
+                 "nonlinear_m": nonlinear.output("position") - start, "overshoot_limit": overshoot,
+                 "settling_band": 0.02},
+        "stiffness": {"omega_rad_s": stiffness_omega, "stiffness_N_per_m": analysis.dynamic_stiffness(stiffness_omega),
+                      "requirement_N_per_m": stiffness_limit},
+        "scenario_bode": scenario_bode,
+    }
+
+
+def _lookup(results: dict, design: Design, quantity: str):
+    if design.sizing is not None and quantity in design.sizing:
+        return design.sizing[quantity]
+    value = results
+    for part in quantity.split("."):
+        if not isinstance(value, dict) or part not in value:
+            return None
+        value = value[part]
+    return value if isinstance(value, (int, float)) else None
+
+
+def reproduction(results: dict, design: Design) -> list[dict]:
+    """Published vs computed rows; a row that is not ok always carries a note."""
+    rows = []
+    for published in design.published:
+        computed = _lookup(results, design, published.quantity)
+        if computed is None:
+            rows.append({"quantity": published.quantity, "published": published.value, "computed": None,
+                         "unit": published.unit, "rel_error": None, "ok": False,
+                         "note": f"not computed: no sizing step or result called {published.quantity!r}"})
+            continue
+        error = abs(computed - published.value) / abs(published.value) if published.value else abs(computed)
+        ok = bool(error <= published.tolerance)
+        note = published.note
+        if not ok and not note:
+            note = f"differs by {error:.1%} (tolerance {published.tolerance:.1%}); no explanation recorded"
+        rows.append({"quantity": published.quantity, "published": published.value, "computed": computed,
+                     "unit": published.unit, "rel_error": error, "ok": ok, "note": note})
+    return rows
+
+
+def build_results(design: Design, controller, verdicts: tuple[Verdict, ...], scenarios: tuple[Scenario, ...],
+                  analyses: list[LoopAnalysis], tuning: TuningResult | None,
+                  monte_carlo: MonteCarloResult | None, log: list[str]) -> dict:
+    """The results dictionary of one run (see ``workbench/report/schema.md``)."""
+    nominal = scenarios[0]
+    characteristics = dataclasses.asdict(design.servo.characteristics(nominal.point))
+    results = {
+        "schema": SCHEMA,
+        "design": {"name": design.name, "title": design.title, "file": design.source,
+                   "description": design.description},
+        "plant": {"kind": type(design.servo).__name__, "parameters": _parameters(design.servo),
+                  "operating_point": {"position": float(nominal.point.state[0]),
+                                      "load_force": float(nominal.point.input[1])},
+                  "characteristics": characteristics},
+        "sizing": None if design.sizing is None else [dataclasses.asdict(step) for step in design.sizing.steps],
+        "controller": {"kind": type(controller).__name__,
+                       "structure": {"elements": [type(e).__name__ for e in controller.elements],
+                                     "output_limits": controller.output_limits,
+                                     "anti_windup": controller.anti_windup, "sample_time": controller.sample_time},
+                       "parameters": [{"name": p.name, "value": p.value, "unit": p.unit, "tunable": p.tunable,
+                                       "lower": p.lower, "upper": p.upper} for p in controller.parameters]},
+        "loop": loop_summary(analyses[0]),
+        "specs": [{"kind": v.kind, "scenario": v.scenario, "value": v.value, "limit": v.limit, "unit": v.unit,
+                   "hard": v.hard, "passed": v.passed, "normalized": v.normalized} for v in verdicts],
+        "passed": all(v.passed for v in verdicts if v.hard),
+        "tuning": None if tuning is None else {
+            "success": tuning.success, "iterations": tuning.iterations, "wall_time_s": tuning.wall_time_s,
+            "message": tuning.message, "objective": tuning.objective,
+            "active_constraints": list(tuning.active_constraints), "conflicting": list(tuning.conflicting),
+            "retries": tuning.retries},
+        "scenarios": [{"name": s.name, "position": float(s.point.state[0]), "load_force": float(s.point.input[1]),
+                       "loop": loop_summary(a)} for s, a in zip(scenarios, analyses)],
+        "monte_carlo": None if monte_carlo is None else {"draws": monte_carlo.draws, "passed": monte_carlo.passed,
+                                                         "pass_rate": monte_carlo.pass_rate},
+        "series": series(design, scenarios, analyses, controller),
+        "log": list(log),
+        "provenance": provenance(design),
+    }
+    results["reproduction"] = reproduction(results, design)
+    return results
+
+
+def provenance(design: Design) -> dict:
+    versions = {}
+    for name in DEPENDENCIES:
+        try:
+            versions[name] = importlib.metadata.version(name)
+        except importlib.metadata.PackageNotFoundError:
+            versions[name] = None
+    return {"workbench": __version__, "python": platform.python_version(), "dependencies": versions,
+            "design_sha256": design.sha256,
+            "created": datetime.datetime.now(datetime.timezone.utc).isoformat(timespec="seconds")}
