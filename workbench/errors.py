@@ -43,5 +43,9 @@ class ConvergenceError(WorkbenchError, RuntimeError):
     """A numerical solve (equilibrium, root refinement) did not converge."""
 
 
+class ResultsError(WorkbenchError, ValueError):
+    """A results dictionary (or results.json) does not follow the results schema."""
+
+
 class DesignFileError(WorkbenchError):
     """A design file is malformed: names the file, the key path and the valid choices."""

@@ -1,0 +1,273 @@
+"""Report figures: pure functions from a results ``series`` block to a :class:`matplotlib.figure.Figure`.
+
+Figures are built on :class:`matplotlib.figure.Figure` directly (never ``pyplot``), so no global
+figure registry is touched, and :func:`figure_svg` turns one into inline SVG markup for the HTML
+report. Inputs follow the ``series`` part of the results schema (``schema.md``); numbers may be
+the strings ``"inf"``, ``"-inf"``, ``"nan"`` as the results JSON writes them.
+"""
+
+from __future__ import annotations
+
+import io
+import math
+from typing import Mapping, Sequence
+
+import matplotlib
+import numpy as np
+from matplotlib.axes import Axes
+from matplotlib.figure import Figure
+
+from workbench.report.formatting import format_value
+
+#: rcParams for SVG output: glyphs as paths (no font needed by the reader) and content-hashed
+#: element ids, so equal ids in two figures of one page always define equal elements
+SVG_SETTINGS = {"svg.fonttype": "path", "svg.hashsalt": "workbench"}
+
+#: where each series block keeps the array whose emptiness means "no data"
+SERIES_KEYS = {"bode": "omega_rad_s", "nyquist": "real", "step": "time_s", "stiffness": "omega_rad_s"}
+
+
+def finite_or_none(value) -> float | None:
+    """``value`` as a float, or ``None`` if it is missing, infinite or NaN.
+
+    Examples
+    --------
+    >>> finite_or_none("6.0"), finite_or_none("inf"), finite_or_none(None)
+    (6.0, None, None)
+    """
+    if value is None:
+        return None
+    number = float(value)
+    return number if math.isfinite(number) else None
+
+
+def has_series(series: Mapping, name: str) -> bool:
+    """True if ``series[name]`` is present and its data array is non-empty."""
+    block = series.get(name) or {}
+    return len(block.get(SERIES_KEYS[name]) or ()) > 0
+
+
+def _array(values: Sequence) -> np.ndarray:
+    return np.asarray([float(v) for v in values], dtype=float)
+
+
+def _mark_margin(axes: Axes, frequency: float, bottom: float, top: float, text: str, color: str) -> None:
+    """A vertical segment at ``frequency`` from ``bottom`` to ``top``, labelled on the side with more room."""
+    axes.vlines(frequency, bottom, top, color=color, lw=1.4)
+    low, high = axes.get_xlim()
+    side = 1 if frequency * frequency < low * high else -1   # left of the log-axis middle: label to the right
+    axes.annotate(text, (frequency, (bottom + top) / 2), xytext=(8 * side, 0), textcoords="offset points",
+                  ha="left" if side > 0 else "right", va="center", color=color,
+                  bbox={"boxstyle": "round,pad=0.2", "facecolor": "white", "edgecolor": "none", "alpha": 0.85})
+
+
+def _legend(axes: Axes) -> None:
+    if axes.get_legend_handles_labels()[0]:
+        axes.legend(loc="best", fontsize="small")
+
+
+def bode_figure(bode: Mapping, scenario_bode: Sequence[Mapping] = ()) -> Figure:
+    """Bode diagram of the open loop with its gain and phase margins marked.
+
+    Parameters
+    ----------
+    bode : mapping
+        ``omega_rad_s``, ``magnitude_db``, ``phase_deg`` arrays and the margins
+        ``gain_margin_db``, ``gain_margin_frequency_rad_s``, ``phase_margin_deg``,
+        ``phase_margin_frequency_rad_s`` (non-finite ones are not marked).
+    scenario_bode : sequence of mapping
+        Scenario loops to overlay, each with ``name`` and the same three arrays.
+
+    Returns
+    -------
+    matplotlib.figure.Figure
+        Magnitude (dB) above phase (deg), against ω (rad/s) on a log axis.
+    """
+    figure = Figure(figsize=(7.5, 6.0), layout="constrained")
+    magnitude, phase = figure.subplots(2, 1, sharex=True)
+    for scenario in scenario_bode:
+        omega = _array(scenario["omega_rad_s"])
+        magnitude.semilogx(omega, _array(scenario["magnitude_db"]), lw=0.9, alpha=0.6,
+                           label=str(scenario["name"]).replace("$", r"\$"))  # a name is text, never mathtext
+        phase.semilogx(omega, _array(scenario["phase_deg"]), lw=0.9, alpha=0.6)
+    omega = _array(bode["omega_rad_s"])
+    magnitude.semilogx(omega, _array(bode["magnitude_db"]), color="black", lw=1.6, label="nominal")
+    phase.semilogx(omega, _array(bode["phase_deg"]), color="black", lw=1.6)
+    magnitude.axhline(0.0, color="grey", lw=0.8, ls=":")
+    phase.axhline(-180.0, color="grey", lw=0.8, ls=":")
+
+    margin, frequency = finite_or_none(bode["gain_margin_db"]), finite_or_none(bode["gain_margin_frequency_rad_s"])
+    if margin is not None and frequency is not None:
+        _mark_margin(magnitude, frequency, -margin, 0.0,
+                     f"A_m = {format_value(margin)} dB at {format_value(frequency)} rad/s", "tab:red")
+    margin, frequency = finite_or_none(bode["phase_margin_deg"]), finite_or_none(bode["phase_margin_frequency_rad_s"])
+    if margin is not None and frequency is not None:
+        _mark_margin(phase, frequency, -180.0, margin - 180.0,
+                     f"φ_m = {format_value(margin)}° at {format_value(frequency)} rad/s", "tab:blue")
+
+    magnitude.set_ylabel("magnitude |L(jω)| [dB]")
+    phase.set_ylabel("phase ∠L(jω) [deg]")
+    phase.set_xlabel("angular frequency ω [rad/s]")
+    for axes in (magnitude, phase):
+        axes.grid(True, which="both", lw=0.3)
+    _legend(magnitude)
+    return figure
+
+
+def nyquist_figure(nyquist: Mapping, gain_margin_db) -> Figure:
+    """Nyquist diagram of the open loop around the critical point.
+
+    Parameters
+    ----------
+    nyquist : mapping
+        ``real`` and ``imag`` arrays of L(jω) for ω ≥ 0 (the mirror image is drawn dashed).
+    gain_margin_db : float or str
+        A_m in dB; when finite, the crossing ``−10^(−A_m/20)`` of the negative real axis is
+        marked and kept in view.
+
+    Returns
+    -------
+    matplotlib.figure.Figure
+        Equal axes spanning at least ±2 around the origin, with the unit circle and −1.
+    """
+    figure = Figure(figsize=(6.0, 6.0), layout="constrained")
+    axes = figure.subplots()
+    real, imag = _array(nyquist["real"]), _array(nyquist["imag"])
+    axes.plot(real, imag, color="black", lw=1.4, label="L(jω), ω ≥ 0")
+    axes.plot(real, -imag, color="black", lw=0.8, ls="--", alpha=0.5, label="ω ≤ 0")
+    angle = np.linspace(0.0, 2.0 * math.pi, 361)
+    axes.plot(np.cos(angle), np.sin(angle), color="grey", lw=0.8, ls=":", label="unit circle")
+    axes.plot([-1.0], [0.0], marker="+", ms=14, mew=2, color="tab:red", ls="none", label="−1")
+    view = 2.0
+    margin = finite_or_none(gain_margin_db)
+    if margin is not None:
+        crossing = -(10.0 ** (-margin / 20.0))
+        view = max(view, 1.2 * abs(crossing))
+        axes.plot([crossing], [0.0], marker="o", color="tab:red", mfc="none", ls="none",
+                  label=f"−1/A_m (A_m = {format_value(margin)} dB)")
+    axes.set_xlim(-view, view)
+    axes.set_ylim(-view, view)
+    axes.set_aspect("equal")
+    axes.axhline(0.0, color="grey", lw=0.5)
+    axes.axvline(0.0, color="grey", lw=0.5)
+    axes.set_xlabel("Re L(jω) [–]")
+    axes.set_ylabel("Im L(jω) [–]")
+    axes.grid(True, lw=0.3)
+    _legend(axes)
+    return figure
+
+
+def step_figure(step: Mapping) -> Figure:
+    """Step response: reference, linear and nonlinear position, with the step requirements.
+
+    Parameters
+    ----------
+    step : mapping
+        ``time_s`` and ``reference_m``; ``linear_m`` and ``nonlinear_m`` when simulated (an empty
+        array is not drawn); ``overshoot_limit`` (fraction of the step, or ``None``) and
+        ``settling_band`` (fraction, or ``None``) measured from the final reference.
+
+    Returns
+    -------
+    matplotlib.figure.Figure
+        Position (m) against time (s).
+
+    Examples
+    --------
+    >>> figure = step_figure({"time_s": [0.0, 0.1, 0.2], "reference_m": [0.0, 0.01, 0.01],
+    ...                       "linear_m": [0.0, 0.008, 0.0101], "nonlinear_m": [],
+    ...                       "overshoot_limit": 0.05, "settling_band": 0.02})
+    >>> [line.get_label() for line in figure.axes[0].lines]
+    ['reference', 'linear', 'overshoot limit 5 %']
+    """
+    figure = Figure(figsize=(7.5, 4.5), layout="constrained")
+    axes = figure.subplots()
+    time, reference = _array(step["time_s"]), _array(step["reference_m"])
+    axes.plot(time, reference, color="grey", lw=1.0, ls="--", label="reference")
+    for key, label, color in (("linear_m", "linear", "tab:blue"), ("nonlinear_m", "nonlinear", "black")):
+        if len(step.get(key) or ()):
+            axes.plot(time, _array(step[key]), color=color, lw=1.4, label=label)
+    final, size = reference[-1], reference[-1] - reference[0]
+    overshoot = finite_or_none(step.get("overshoot_limit"))
+    if overshoot is not None:
+        axes.axhline(final + overshoot * size, color="tab:red", lw=1.0, ls=":",
+                     label=f"overshoot limit {format_value(100 * overshoot)} %")
+    band = finite_or_none(step.get("settling_band"))
+    if band is not None:
+        axes.axhspan(final - band * abs(size), final + band * abs(size), color="tab:green", alpha=0.15,
+                     label=f"±{format_value(100 * band)} % settling band")
+    axes.set_xlabel("time t [s]")
+    axes.set_ylabel("position x_p [m]")
+    axes.grid(True, lw=0.3)
+    _legend(axes)
+    return figure
+
+
+def stiffness_figure(stiffness: Mapping) -> Figure:
+    """Dynamic stiffness |ΔF_L/Δx_p| of the closed loop with the stiffness requirement.
+
+    Parameters
+    ----------
+    stiffness : mapping
+        ``omega_rad_s`` and ``stiffness_N_per_m`` arrays; ``requirement_N_per_m`` (or ``None``).
+
+    Returns
+    -------
+    matplotlib.figure.Figure
+        Stiffness (N/m) against ω (rad/s), log-log.
+    """
+    figure = Figure(figsize=(7.5, 4.5), layout="constrained")
+    axes = figure.subplots()
+    axes.loglog(_array(stiffness["omega_rad_s"]), _array(stiffness["stiffness_N_per_m"]), color="black", lw=1.4,
+                label="closed loop")
+    requirement = finite_or_none(stiffness.get("requirement_N_per_m"))
+    if requirement is not None:
+        axes.axhline(requirement, color="tab:red", lw=1.0, ls="--",
+                     label=f"requirement {format_value(requirement)} N/m")
+    axes.set_xlabel("angular frequency ω [rad/s]")
+    axes.set_ylabel("dynamic stiffness [N/m]")
+    axes.grid(True, which="both", lw=0.3)
+    _legend(axes)
+    return figure
+
+
+def report_figures(results: Mapping) -> list[tuple[str, Figure]]:
+    """The figures a report shows, as ``(caption, figure)``; a missing or empty series is left out.
+
+    Parameters
+    ----------
+    results : mapping
+        A results dictionary (``schema.md``); reads ``series`` and the certified
+        ``loop["gain_margin_db"]`` for the Nyquist diagram.
+    """
+    series = results["series"]
+    figures = []
+    if has_series(series, "bode"):
+        scenarios = series.get("scenario_bode") or ()
+        caption = "Bode diagram of the open loop" + (" with the scenario loops overlaid" if scenarios else "")
+        figures.append((caption, bode_figure(series["bode"], scenarios)))
+    if has_series(series, "nyquist"):
+        figures.append(("Nyquist diagram", nyquist_figure(series["nyquist"], results["loop"]["gain_margin_db"])))
+    if has_series(series, "step"):
+        figures.append(("Step response", step_figure(series["step"])))
+    if has_series(series, "stiffness"):
+        figures.append(("Dynamic stiffness", stiffness_figure(series["stiffness"])))
+    return figures
+
+
+def figure_svg(figure: Figure) -> str:
+    """Inline SVG markup of ``figure``, without XML prolog, doctype or metadata, for an HTML page.
+
+    Text is drawn as paths and the output references nothing outside itself (its ``href`` s
+    point at its own ``#ids``), so the page needs no fonts or files.
+
+    Examples
+    --------
+    >>> figure_svg(Figure(figsize=(1, 1)))[:4]
+    '<svg'
+    """
+    buffer = io.StringIO()
+    with matplotlib.rc_context(SVG_SETTINGS):
+        figure.savefig(buffer, format="svg", metadata={"Date": None, "Creator": None, "Format": None, "Type": None})
+    text = buffer.getvalue()
+    return text[text.index("<svg"):]
