@@ -133,16 +133,16 @@ def phase_margin(loop: control.StateSpace) -> PhaseMargin:
     return min(margins, key=lambda m: m.value_deg) if margins else PhaseMargin(math.inf, math.nan)
 
 
-def peak_magnitude(system: control.StateSpace) -> tuple[float, float]:
-    """(max |G(jω)|, frequency) over the whole axis: dense grid, then a bounded refinement."""
+def peak(system: control.StateSpace, function=abs) -> tuple[float, float]:
+    """(max over ω of ``function(G(jω))``, ω) over the whole axis: dense grid, then a bounded refinement."""
     grid = frequency_grid(system)
-    magnitude = np.abs(evaluate(system, grid))
-    k = int(np.argmax(magnitude))
+    values = np.array([function(v) for v in evaluate(system, grid)])
+    k = int(np.argmax(values))
     if 0 < k < grid.size - 1:
-        result = minimize_scalar(lambda w: -abs(evaluate(system, w)[0]), bounds=(grid[k - 1], grid[k + 1]),
+        result = minimize_scalar(lambda w: -function(evaluate(system, w)[0]), bounds=(grid[k - 1], grid[k + 1]),
                                  method="bounded", options={"xatol": 1e-10 * grid[k]})
         return float(-result.fun), float(result.x)
-    return float(magnitude[k]), float(grid[k])
+    return float(values[k]), float(grid[k])
 
 
 def bandwidth(closed_loop: control.StateSpace, drop_db: float = 3.0) -> float:

@@ -15,9 +15,8 @@ from typing import ClassVar
 import casadi as ca
 import control
 import numpy as np
-from scipy.optimize import minimize_scalar
 
-from workbench.analysis.frequency import evaluate, frequency_grid, gain_crossovers, phase_crossovers, sample_time
+from workbench.analysis.frequency import frequency_grid, gain_crossovers, peak, phase_crossovers, sample_time
 from workbench.errors import ParameterError
 from workbench.specs.base import Evidence, Proxy, Spec
 
@@ -37,18 +36,6 @@ def _window(loop: control.StateSpace, evidence: Evidence, count: int = 40) -> np
     low = low / 10 if math.isfinite(low) else frequency_grid(loop)[0] * 1e3
     high = high * 3 if math.isfinite(high) else low * 1e3
     return np.logspace(math.log10(low), math.log10(max(high, 10 * low)), count)
-
-
-def _peak(loop: control.StateSpace, function) -> tuple[float, float]:
-    """(max over ω of ``function(L(jω))``, ω): dense grid then a bounded refinement."""
-    grid = frequency_grid(loop)
-    values = np.array([function(v) for v in evaluate(loop, grid)])
-    k = int(np.argmax(values))
-    if 0 < k < grid.size - 1:
-        result = minimize_scalar(lambda w: -function(evaluate(loop, w)[0]), bounds=(grid[k - 1], grid[k + 1]),
-                                 method="bounded", options={"xatol": 1e-10 * grid[k]})
-        return float(-result.fun), float(result.x)
-    return float(values[k]), float(grid[k])
 
 
 @dataclass(frozen=True, kw_only=True)
@@ -118,7 +105,7 @@ class SensitivityPeakSpec(Spec):
     valid_range: ClassVar[tuple[float, float]] = (1.0, math.inf)
 
     def measure(self, evidence: Evidence) -> float:
-        return _peak(evidence.analysis.loop.open_loop, lambda l: 1.0 / abs(1.0 + l))[0]
+        return peak(evidence.analysis.loop.open_loop, lambda l: 1.0 / abs(1.0 + l))[0]
 
     def proxy(self, loop, evidence: Evidence) -> Proxy:
         grid = _window(evidence.analysis.loop.open_loop, evidence)
@@ -139,8 +126,8 @@ class DiskMarginSpec(Spec):
     valid_range: ClassVar[tuple[float, float]] = (0.0, 2.0)
 
     def measure(self, evidence: Evidence) -> float:
-        peak = _peak(evidence.analysis.loop.open_loop, lambda l: abs(1.0 - l) / (2.0 * abs(1.0 + l)))[0]
-        return 1.0 / peak
+        worst = peak(evidence.analysis.loop.open_loop, lambda l: abs(1.0 - l) / (2.0 * abs(1.0 + l)))[0]
+        return 1.0 / worst
 
     def proxy(self, loop, evidence: Evidence) -> Proxy:
         real, imag = loop.open_loop_response(_window(evidence.analysis.loop.open_loop, evidence))
