@@ -199,3 +199,17 @@ def test_module_entry_point_runs():
     result = subprocess.run([sys.executable, "-m", "workbench", "--version"], capture_output=True, text=True)
     assert result.returncode == 0
     assert result.stdout.startswith("workbench ")
+
+
+def test_design_script_gives_the_same_result_as_the_design_file(appendix_run):
+    """designs/rydberg_appendix1.py builds the same design with the API (issue 5, item 1)."""
+    import importlib.util
+    spec = importlib.util.spec_from_file_location("appendix_script", ROOT / "designs" / "rydberg_appendix1.py")
+    script = importlib.util.module_from_spec(spec)
+    spec.loader.exec_module(script)
+    from workbench.run import run_design
+    scripted = run_design(script.design(), tune=True)
+    _, _, from_file = appendix_run
+    for key in ("K_v", "gain_margin_db", "static_stiffness_N_per_m", "bandwidth_rad_s"):
+        assert scripted["loop"][key] == pytest.approx(from_file["loop"][key], rel=1e-6), key
+    assert scripted["passed"] == from_file["passed"]
