@@ -15,7 +15,7 @@ from __future__ import annotations
 
 import functools
 import math
-from dataclasses import dataclass, field, replace
+from dataclasses import dataclass, replace
 
 import control
 import numpy as np
@@ -120,9 +120,11 @@ def _with_force_input(plant: control.StateSpace) -> control.StateSpace:
                       outputs=list(plant.output_labels), states=list(plant.state_labels) or None)
 
 
-@dataclass(frozen=True)
 class LoopAnalysis:
     """Certified linear measures of a servo loop (exact, from the assembled closed loop).
+
+    Each measure is computed on first access and then kept, so a caller that needs only the
+    margins (the tuner between retries) does not pay for the rest.
 
     Attributes
     ----------
@@ -143,15 +145,38 @@ class LoopAnalysis:
     loop : ClosedLoop
     """
 
-    K_v: float
-    gain_margin: GainMargin
-    phase_margin: PhaseMargin
-    bandwidth: float
-    static_stiffness: float
-    omega_h: float
-    delta_h: float
-    stable: bool
-    loop: ClosedLoop = field(repr=False)
+    def __init__(self, loop: ClosedLoop, omega_h: float = math.nan, delta_h: float = math.nan):
+        self.loop, self.omega_h, self.delta_h = loop, omega_h, delta_h
+
+    @functools.cached_property
+    def K_v(self) -> float:
+        return velocity_constant(self.loop.broken_at("position_feedback"))
+
+    @functools.cached_property
+    def gain_margin(self) -> GainMargin:
+        return gain_margin(self.loop.open_loop)
+
+    @functools.cached_property
+    def phase_margin(self) -> PhaseMargin:
+        return phase_margin(self.loop.open_loop)
+
+    @functools.cached_property
+    def bandwidth(self) -> float:
+        return bandwidth(self.loop.channel("position", "reference"))
+
+    @functools.cached_property
+    def static_stiffness(self) -> float:
+        return static_stiffness(self.loop.channel("position", "load_force"))
+
+    @functools.cached_property
+    def stable(self) -> bool:
+        poles = self.loop.system.poles()
+        return bool(np.all(np.abs(poles) < 1.0)) if sample_time(self.loop.plant) else bool(np.all(poles.real < 0))
+
+    def __repr__(self) -> str:
+        return (f"LoopAnalysis(K_v={self.K_v!r}, gain_margin={self.gain_margin!r}, phase_margin={self.phase_margin!r}, "
+                f"bandwidth={self.bandwidth!r}, static_stiffness={self.static_stiffness!r}, omega_h={self.omega_h!r}, "
+                f"delta_h={self.delta_h!r}, stable={self.stable!r})")
 
     def dynamic_stiffness(self, omega) -> np.ndarray:
         """|ΔF_L/ΔXp|(jω) with the loop closed, N/m."""
@@ -234,14 +259,4 @@ def analyse_plant_loop(plant: control.StateSpace, controller: Controller) -> Loo
 
 
 def _analysed(loop: ClosedLoop, mode: tuple[float, float]) -> LoopAnalysis:
-    valve_loop = loop.open_loop
-    poles = loop.system.poles()
-    stable = bool(np.all(np.abs(poles) < 1.0)) if sample_time(loop.plant) else bool(np.all(poles.real < 0))
-    return LoopAnalysis(
-        K_v=velocity_constant(loop.broken_at("position_feedback")),
-        gain_margin=gain_margin(valve_loop),
-        phase_margin=phase_margin(valve_loop),
-        bandwidth=bandwidth(loop.channel("position", "reference")),
-        static_stiffness=static_stiffness(loop.channel("position", "load_force")),
-        omega_h=mode[0], delta_h=mode[1], stable=stable, loop=loop,
-    )
+    return LoopAnalysis(loop, *mode)

@@ -7,6 +7,7 @@ so margins are exact to the refinement tolerance rather than grid-limited.
 
 from __future__ import annotations
 
+import functools
 import math
 from dataclasses import dataclass
 
@@ -101,24 +102,26 @@ def real_axis_crossings(loop: control.StateSpace) -> list[float]:
     return refined_roots(lambda w: evaluate(loop, w)[0].imag, grid, evaluate(loop, grid).imag)
 
 
-def phase_crossovers(loop: control.StateSpace) -> list[GainMargin]:
+@functools.lru_cache(maxsize=64)  # keyed by the system object: margins and proxies ask for the same loop
+def phase_crossovers(loop: control.StateSpace) -> tuple[GainMargin, ...]:
     """The margin at every phase crossover (∠L = −180° mod 360°)."""
     margins = []
     for w in real_axis_crossings(loop):
         value = evaluate(loop, w)[0]
         if value.real < 0:
             margins.append(GainMargin(-20 * math.log10(abs(value)), w))
-    return margins
+    return tuple(margins)
 
 
-def gain_crossovers(loop: control.StateSpace) -> list[PhaseMargin]:
+@functools.lru_cache(maxsize=64)
+def gain_crossovers(loop: control.StateSpace) -> tuple[PhaseMargin, ...]:
     """The phase margin at every gain crossover |L| = 1."""
     grid = frequency_grid(loop)
     margins = []
     for w in refined_roots(lambda w: math.log(abs(evaluate(loop, w)[0])), grid, np.log(np.abs(evaluate(loop, grid)))):
         angle = math.degrees(np.angle(evaluate(loop, w)[0]))  # in (−180°, 180°]
         margins.append(PhaseMargin(180.0 - abs(angle), w))
-    return margins
+    return tuple(margins)
 
 
 def gain_margin(loop: control.StateSpace) -> GainMargin:

@@ -10,6 +10,7 @@ response ``G(jω) = C·(jωI − A)⁻¹·B + D`` is computed from the real 2n-b
 from __future__ import annotations
 
 import math
+import weakref
 from dataclasses import dataclass
 
 import casadi as ca
@@ -41,24 +42,44 @@ def _balanced(a, b, c, d, at: ca.Function):
     return left @ a @ right, left @ b, c @ right, d
 
 
-def _modal_response(channel: control.StateSpace, omega):
-    """(Re, Im) of a numeric SISO system at a symbolic ω: ``Σ r_k/(jω − λ_k) + D`` from the eigen-decomposition
+#: eigen-decompositions of plant channels, per plant object (plants are reused across tuner retries)
+_MODES: weakref.WeakKeyDictionary = weakref.WeakKeyDictionary()
+
+
+def _modes(plant: control.StateSpace, output: str, input: str):
+    """(poles, residues, D) of one channel, or ``None`` when its eigenvectors are ill-conditioned."""
+    cache = _MODES.setdefault(plant, {})
+    if (output, input) not in cache:
+        channel = siso(plant, output, input)
+        a = np.asarray(channel.A, dtype=float)
+        b, c = np.asarray(channel.B, dtype=float), np.asarray(channel.C, dtype=float)
+        eigenvalues, vectors = np.linalg.eig(a)
+        if np.linalg.cond(vectors) > 1e8:
+            cache[(output, input)] = None
+        else:
+            residues = (c @ vectors).ravel() * np.linalg.solve(vectors, b).ravel()
+            cache[(output, input)] = (eigenvalues, residues, float(np.asarray(channel.D)[0, 0]))
+    return cache[(output, input)]
+
+
+def _modal_response(plant: control.StateSpace, output: str, input: str, omega):
+    """(Re, Im) of a numeric plant channel at a symbolic ω: ``Σ r_k/(jω − λ_k) + D`` from the eigen-decomposition
     (cheap to differentiate); a balanced symbolic solve if the eigenvectors are ill-conditioned."""
-    a = np.asarray(channel.A, dtype=float)
-    b, c = np.asarray(channel.B, dtype=float), np.asarray(channel.C, dtype=float)
-    d = float(np.asarray(channel.D)[0, 0])
-    eigenvalues, vectors = np.linalg.eig(a)
-    if np.linalg.cond(vectors) > 1e8:
+    modes = _modes(plant, output, input)
+    if modes is None:
+        channel = siso(plant, output, input)
+        a, b, c = (np.asarray(m, dtype=float) for m in (channel.A, channel.B, channel.C))
         _, (scaling, _) = matrix_balance(a, permute=False, separate=True)
         return response(ca.DM(a * scaling[None, :] / scaling[:, None]), ca.DM(b / scaling[:, None]),
-                        ca.DM(c * scaling[None, :]), ca.DM(d), omega)
-    residues = (c @ vectors).ravel() * np.linalg.solve(vectors, b).ravel()
-    real, imag = d, 0.0
-    for residue, pole in zip(residues, eigenvalues):
-        # residue/(jω − pole) with pole = σ + jν: multiply by the conjugate of (−σ + j(ω − ν))
-        denominator = pole.real**2 + (omega - pole.imag) ** 2
-        real = real + (-residue.real * pole.real + residue.imag * (omega - pole.imag)) / denominator
-        imag = imag + (-residue.imag * pole.real - residue.real * (omega - pole.imag)) / denominator
+                        ca.DM(c * scaling[None, :]), ca.DM(np.asarray(channel.D, dtype=float)), omega)
+    eigenvalues, residues, d = modes
+    # residue/(jω − pole), pole = σ + jν: multiply by the conjugate of (−σ + j(ω − ν)); vectorised over poles
+    sigma, nu = ca.DM(eigenvalues.real), ca.DM(eigenvalues.imag)
+    r_re, r_im = ca.DM(residues.real), ca.DM(residues.imag)
+    offset = omega - nu
+    denominator = sigma**2 + offset**2
+    real = d + ca.sum1((-r_re * sigma + r_im * offset) / denominator)
+    imag = ca.sum1((-r_im * sigma - r_re * offset) / denominator)
     return real, imag
 
 
@@ -92,9 +113,9 @@ class SymbolicLoop:
     def _plant(self, output: str, input: str, omega):
         """Plant response as (Re, Im): exact numpy values (1×N DM) for numeric ω (scalar or array), a
         balanced symbolic solve for a symbolic scalar ω."""
-        channel = siso(self.plant, output, input)
         if isinstance(omega, (ca.SX, ca.MX)):
-            return _modal_response(channel, omega)
+            return _modal_response(self.plant, output, input, omega)
+        channel = siso(self.plant, output, input)
         values = evaluate(channel, np.atleast_1d(omega))
         return ca.DM(values.real).T, ca.DM(values.imag).T
 
