@@ -117,7 +117,8 @@ def command_size(arguments, terminal: Terminal) -> int:
     return 0
 
 
-def _reproducible_designs() -> dict[str, Path]:
+def _reproductions() -> dict[str, Path]:
+    """Design files with [[published]] values and example scripts (``designs/examples/*.py``), by name."""
     from workbench.design import load_design
     found = {}
     for folder in DESIGN_FOLDERS:
@@ -125,37 +126,47 @@ def _reproducible_designs() -> dict[str, Path]:
             design = load_design(path)
             if design.published:
                 found[design.name] = path
+        if folder.name == "examples":
+            found.update({path.stem: path for path in sorted(folder.glob("*.py"))})
     return found
 
 
-def command_reproduce(arguments, terminal: Terminal) -> int:
+def _rows(path: Path, terminal: Terminal) -> list[dict]:
     from workbench.design import load_design
+    from workbench.reproduction import example_rows
     from workbench.results import finite_json
     from workbench.run import run_design
-    available = _reproducible_designs()
+    if path.suffix == ".py":
+        return example_rows(path)
+    design = load_design(path)
+    return finite_json(run_design(design, tune=design.tuner.enabled, progress=terminal.progress))["reproduction"]
+
+
+def command_reproduce(arguments, terminal: Terminal) -> int:
+    from workbench.results import finite_json
+    available = _reproductions()
     names = sorted(available) if arguments.all or not arguments.names else arguments.names
     unknown = [name for name in names if name not in available]
     if unknown:
-        raise DesignFileError(f"no reproducible design called {unknown[0]!r}; available: {sorted(available)}")
-    rows, failed = {}, False
+        raise DesignFileError(f"no reproduction called {unknown[0]!r}; available: {sorted(available)}")
+    rows = {}
     for name in names:
-        design = load_design(available[name])
         terminal.progress(f"reproducing {name}")
-        results = run_design(design, tune=design.tuner.enabled, progress=terminal.progress)
-        rows[name] = results["reproduction"]
-        failed |= any(not row["ok"] and not row["note"] for row in results["reproduction"])
+        rows[name] = _rows(available[name], terminal)
     if arguments.json:
         terminal.out(json.dumps(finite_json(rows), indent=1, ensure_ascii=False))
     else:
         for name, table in rows.items():
             terminal.out(f"{name}")
-            terminal.out(f"  {'quantity':32s} {'published':>11s} {'computed':>11s} {'rel.err':>8s}  ok")
+            terminal.out(f"  {'quantity':60s} {'published':>11s} {'computed':>11s} {'rel.err':>8s}  ok")
             for row in table:
                 computed = "-" if row["computed"] is None else f"{row['computed']:11.4g}"
                 error = "-" if row["rel_error"] is None else f"{row['rel_error']:8.2%}"
-                terminal.out(f"  {row['quantity']:32s} {row['published']:11.4g} {computed:>11s} {error:>8s}  "
+                terminal.out(f"  {row['quantity']:60s} {row['published']:11.4g} {computed:>11s} {error:>8s}  "
                              f"{'yes' if row['ok'] else 'NO '} {row['note']}")
-    return 1 if failed else 0
+    # a row that is not ok must explain itself; an unexplained failure is a failed reproduction
+    return 1 if any(not row["ok"] and "no explanation recorded" in row["note"] for table in rows.values()
+                    for row in table) else 0
 
 
 def command_report(arguments, terminal: Terminal) -> int:
@@ -199,7 +210,7 @@ def build_parser() -> argparse.ArgumentParser:
     size.add_argument("--quiet", action="store_true")
     size.set_defaults(run=command_size)
     reproduce = commands.add_parser("reproduce", help="run the textbook reproductions: published vs computed")
-    reproduce.add_argument("names", nargs="*", help="design names (default: all)")
+    reproduce.add_argument("names", nargs="*", help="design or example names (default: all)")
     reproduce.add_argument("--all", action="store_true")
     reproduce.add_argument("--json", action="store_true")
     reproduce.add_argument("--quiet", action="store_true")

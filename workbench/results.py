@@ -22,6 +22,7 @@ from workbench.analysis.frequency import frequency_grid
 from workbench.analysis.references import Constant, Step
 from workbench.analysis.simulation import simulate
 from workbench.design import Design
+from workbench.reproduction import Comparison
 from workbench.specs.base import Verdict
 from workbench.tuning.problem import Scenario, TuningResult
 from workbench.tuning.studies import MonteCarloResult
@@ -128,22 +129,8 @@ def _lookup(results: dict, design: Design, quantity: str):
 
 def reproduction(results: dict, design: Design) -> list[dict]:
     """Published vs computed rows; a row that is not ok always carries a note."""
-    rows = []
-    for published in design.published:
-        computed = _lookup(results, design, published.quantity)
-        if computed is None:
-            rows.append({"quantity": published.quantity, "published": published.value, "computed": None,
-                         "unit": published.unit, "rel_error": None, "ok": False,
-                         "note": f"not computed: no sizing step or result called {published.quantity!r}"})
-            continue
-        error = abs(computed - published.value) / abs(published.value) if published.value else abs(computed)
-        ok = bool(error <= published.tolerance)
-        note = published.note
-        if not ok and not note:
-            note = f"differs by {error:.1%} (tolerance {published.tolerance:.1%}); no explanation recorded"
-        rows.append({"quantity": published.quantity, "published": published.value, "computed": computed,
-                     "unit": published.unit, "rel_error": error, "ok": ok, "note": note})
-    return rows
+    return [Comparison(p.quantity, p.value, _lookup(results, design, p.quantity), p.unit, p.tolerance, p.note).row()
+            for p in design.published]
 
 
 def build_results(design: Design, controller, verdicts: tuple[Verdict, ...], scenarios: tuple[Scenario, ...],

@@ -1,0 +1,50 @@
+"""Published-versus-computed rows: one shape for design files and example scripts alike."""
+
+from __future__ import annotations
+
+import importlib.util
+from dataclasses import dataclass
+from pathlib import Path
+
+
+@dataclass(frozen=True)
+class Comparison:
+    """A number printed in a source and the one computed from the model.
+
+    ``note`` must explain a row that is not ok (an error in the source, a rounding, a reading).
+    """
+
+    quantity: str
+    published: float
+    computed: float | None
+    unit: str = ""
+    tolerance: float = 0.01
+    note: str = ""
+
+    @property
+    def rel_error(self) -> float | None:
+        if self.computed is None:
+            return None
+        return abs(self.computed - self.published) / abs(self.published) if self.published else abs(self.computed)
+
+    @property
+    def ok(self) -> bool:
+        return self.rel_error is not None and self.rel_error <= self.tolerance
+
+    def row(self) -> dict:
+        """The results.json row; a failing row without a note says so."""
+        note = self.note
+        if self.computed is None and not note:
+            note = f"not computed: no sizing step or result called {self.quantity!r}"
+        elif not self.ok and not note:
+            note = f"differs by {self.rel_error:.1%} (tolerance {self.tolerance:.1%}); no explanation recorded"
+        return {"quantity": self.quantity, "published": self.published, "computed": self.computed,
+                "unit": self.unit, "rel_error": self.rel_error, "ok": self.ok, "note": note}
+
+
+def example_rows(path: Path) -> list[dict]:
+    """Run an example script's ``comparisons()`` and return its rows (the script is trusted project code)."""
+    spec = importlib.util.spec_from_file_location(f"workbench_example_{path.stem}", path)
+    module = importlib.util.module_from_spec(spec)
+    spec.loader.exec_module(module)
+    return [comparison.row() for comparison in module.comparisons()]
