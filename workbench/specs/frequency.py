@@ -62,7 +62,7 @@ class GainMarginSpec(Spec):
             w = ca.SX.sym("omega_180")
             real, imag = loop.open_loop_response(w)
             size = 10 ** (-crossover.value_db / 20)
-            proxy.variables.append((w, crossover.frequency, crossover.frequency / 1.5, crossover.frequency * 1.5))
+            proxy.variables.append((w, crossover.frequency, crossover.frequency / 2, crossover.frequency * 2))
             proxy.equalities.append(imag / size)
             proxy.inequalities.append(-real * factor - 1.0)
         return proxy

@@ -91,7 +91,8 @@ class CasadiTuner:
         return np.array(z)
 
     # -- the NLP -----------------------------------------------------------------------------------
-    def _build(self, problem: TuningProblem, start: np.ndarray, margin: float, elastic: bool) -> _Built:
+    def _build(self, problem: TuningProblem, start: np.ndarray, margin: float, elastic: bool,
+               evidences=None) -> _Built:
         parameters, tunable, logs = self._scaling(problem)
         design = replace(problem.controller, sample_time=None).with_values(
             {p.name: float(v) for p, v in zip(parameters, start)})
@@ -105,8 +106,8 @@ class CasadiTuner:
         z_sym = ca.SX.sym("z", len(tunable))
         values = ca.vertcat(*self._to_values(z_sym, parameters, tunable, logs))
         hard, slacks, penalties, gains, windows = [], [], [], [], []
-        for scenario in problem.scenarios:
-            evidence = scenario.evidence(design, simulate_step=False)
+        evidences = evidences or tuple(scenario.evidence(design, simulate_step=False) for scenario in problem.scenarios)
+        for scenario, evidence in zip(problem.scenarios, evidences):
             loop = symbolic_loop(scenario.linear_plant(), design, p_sym, start)
             for spec in problem.specs:
                 proxy = spec.proxy(loop, evidence) or Proxy()
@@ -203,9 +204,10 @@ class CasadiTuner:
         starts = [start] + self._random_starts(problem, start)
         best, iterations, retries = None, 0, 0
         for initial in starts:
-            values, margin, previous = initial, self.initial_margin, math.inf
+            values, margin, previous, evidences = initial, self.initial_margin, math.inf, None
             for attempt in range(self.max_retries + 1):
-                built = self._build(problem, values, margin, elastic=False)
+                built = self._build(problem, values, margin, elastic=False, evidences=evidences)
+                evidences = None
                 solution, solved = self._solve(built)
                 iterations += int(built.opti.stats().get("iter_count", 0))
                 values = self._solution_values(solution, built, parameters, tunable, logs)
@@ -214,12 +216,15 @@ class CasadiTuner:
                     retries += 1
                     continue
                 controller = problem.controller.with_values(dict(zip([p.name for p in parameters], values)))
-                verdicts = problem.certify(controller)
+                certificate = problem.evidences(controller)
+                verdicts = problem.certify(controller, certificate)
+                if not controller.sampled and not problem.needs_simulation:
+                    evidences = certificate  # the next build starts from this very design
                 candidate = (all(v.passed for v in verdicts if v.hard), float(solution.value(built.objective_value)),
                              values, verdicts, self._active(built, solution))
                 if best is None or self._better(candidate, best, problem):
                     best = candidate
-                stalled = abs(candidate[1] - previous) <= 1e-6 * max(abs(candidate[1]), 1.0)
+                stalled = abs(candidate[1] - previous) <= 1e-3 * max(abs(candidate[1]), 1.0)
                 if candidate[0] and (stalled or not self._at_window_edge(built, solution)):
                     break
                 previous = candidate[1]

@@ -174,12 +174,15 @@ class TuningProblem:
     def needs_simulation(self) -> bool:
         return any(spec.needs_simulation for spec in self.specs)
 
-    def certify(self, controller) -> tuple[Verdict, ...]:
+    def evidences(self, controller) -> tuple[Evidence, ...]:
+        """The certificate's evidence in every scenario (exact analysis, nonlinear step where needed)."""
+        return tuple(scenario.evidence(controller, self.needs_simulation) for scenario in self.scenarios)
+
+    def certify(self, controller, evidences: tuple[Evidence, ...] | None = None) -> tuple[Verdict, ...]:
         """Closed-loop stability and every spec in every scenario, measured on the exact analysis (and
-        the nonlinear simulation for time-domain specs)."""
+        the nonlinear simulation for time-domain specs); ``evidences`` reuses an earlier analysis."""
         verdicts = []
-        for scenario in self.scenarios:
-            evidence = scenario.evidence(controller, self.needs_simulation)
+        for scenario, evidence in zip(self.scenarios, evidences or self.evidences(controller)):
             stable = evidence.analysis.stable
             verdicts.append(Verdict("closed_loop_stable", float(stable), 1.0, "", True, stable,
                                     0.0 if stable else math.inf, scenario.name))
