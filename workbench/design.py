@@ -292,8 +292,9 @@ def _sized_plant(table: _Table) -> tuple[plants.ValveControlledServo, PositionSe
     requirements = _build(PositionServoRequirements, table, skip=("valve_dynamics",))
     try:
         sizing = size_position_servo(requirements)
-    except (WorkbenchError, ValueError) as error:
-        raise DesignFileError(f"{table.source}: requirements: {error}") from error
+    except (WorkbenchError, ValueError, ArithmeticError) as error:
+        raise DesignFileError(f"{table.source}: requirements: the sizing fails ({type(error).__name__}: {error}); "
+                              "check the magnitudes of the requirements") from error
     servo = sizing.servo()
     if dynamics is not None:
         valve = dataclasses.replace(servo.valve, dynamics=_build(_kind(dynamics, DYNAMICS), dynamics))

@@ -18,6 +18,7 @@ import math
 from dataclasses import dataclass, replace
 
 from workbench.plants import FourWayValve, Fluid, MassLoad, SymmetricCylinder, ValveControlledServo
+from workbench.plants.servo import MAXIMUM_SUPPLY_PRESSURE
 from workbench.plants.validation import require_in_range, require_non_negative, require_positive
 
 
@@ -92,6 +93,8 @@ class PositionServoRequirements:
         require_in_range(owner, "load_pressure_ratio", self.load_pressure_ratio, 0.0, 1.0, "(pL,max/ps)",
                          open_low=True, open_high=True)
         require_in_range(owner, "rated_valve_drop", self.rated_valve_drop, 0.0, self.supply_pressure, "Pa",
+                         open_low=True)
+        require_in_range(owner, "supply_pressure", self.supply_pressure, 0.0, MAXIMUM_SUPPLY_PRESSURE, "Pa",
                          open_low=True)
         require_non_negative(owner, "viscous_damping", self.viscous_damping, "N*s/m")
         for name, unit in (("centre_leakage", "m^5/(N*s)"), ("stiffness_load_force", "N"),

@@ -33,7 +33,11 @@ from workbench.plants.loads import MassLoad
 from workbench.plants.modes import pole_pair_near
 from workbench.plants.valve_dynamics import StaticValve
 from workbench.plants.valves import FourWayValve, ServoValve, ThreeWayValve
-from workbench.plants.validation import require_positive
+from workbench.plants.validation import require_in_range, require_positive
+
+
+#: 1000 MPa: far above any hydraulic supply (the highest industrial systems run at about 70 MPa)
+MAXIMUM_SUPPLY_PRESSURE = 1e9
 
 
 @dataclass(frozen=True)
@@ -124,6 +128,7 @@ class ValveControlledServo(Plant):
     def __post_init__(self) -> None:
         owner = type(self).__name__
         require_positive(owner, "supply_pressure", self.supply_pressure, "Pa")
+        require_in_range(owner, "supply_pressure", self.supply_pressure, 0.0, MAXIMUM_SUPPLY_PRESSURE, "Pa")
         require_positive(owner, "transducer_gain", self.transducer_gain, "V/m")
         if self.amplifier_gain is not None:
             require_positive(owner, "amplifier_gain", self.amplifier_gain, "A/V")
