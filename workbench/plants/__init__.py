@@ -6,6 +6,7 @@ derived from it by exact differentiation (:meth:`Plant.linearize`).
 
 from workbench.plants.actuators import AsymmetricCylinder, RotaryActuator, SymmetricCylinder
 from workbench.plants.base import OperatingPoint, Plant
+from workbench.plants.ehs_thesis import LuGreFriction, LuGreServo
 from workbench.plants.fluid import Fluid
 from workbench.plants.loads import MassLoad
 from workbench.plants.servo import HydraulicCharacteristics, StrokeResonance, ValveControlledServo
@@ -13,7 +14,8 @@ from workbench.plants.valve_dynamics import FirstOrderValve, SecondOrderValve, S
 from workbench.plants.valves import FourWayValve, ServoValve, ThreeWayValve, ValveCoefficients
 
 __all__ = [
-    "AsymmetricCylinder", "FirstOrderValve", "Fluid", "FourWayValve", "HydraulicCharacteristics", "MassLoad",
+    "AsymmetricCylinder", "FirstOrderValve", "Fluid", "FourWayValve", "HydraulicCharacteristics", "LuGreFriction",
+    "LuGreServo", "MassLoad",
     "OperatingPoint", "Plant", "RotaryActuator", "SecondOrderValve", "ServoValve", "StaticValve",
     "StrokeResonance", "SymmetricCylinder", "ThreeWayValve", "ValveCoefficients", "ValveControlledServo",
 ]
