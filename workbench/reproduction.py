@@ -3,6 +3,7 @@
 from __future__ import annotations
 
 import importlib.util
+import sys
 from dataclasses import dataclass
 from pathlib import Path
 
@@ -44,7 +45,12 @@ class Comparison:
 
 def example_rows(path: Path) -> list[dict]:
     """Run an example script's ``comparisons()`` and return its rows (the script is trusted project code)."""
-    spec = importlib.util.spec_from_file_location(f"workbench_example_{path.stem}", path)
+    name = f"workbench_example_{path.stem}"
+    spec = importlib.util.spec_from_file_location(name, path)
     module = importlib.util.module_from_spec(spec)
-    spec.loader.exec_module(module)
-    return [comparison.row() for comparison in module.comparisons()]
+    sys.modules[name] = module  # dataclasses in the script look their module up here
+    try:
+        spec.loader.exec_module(module)
+        return [comparison.row() for comparison in module.comparisons()]
+    finally:
+        sys.modules.pop(name, None)
