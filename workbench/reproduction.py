@@ -32,6 +32,11 @@ class Comparison:
     def ok(self) -> bool:
         return self.rel_error is not None and self.rel_error <= self.tolerance
 
+    @classmethod
+    def claim(cls, quantity: str, holds: bool, note: str) -> "Comparison":
+        """A source's qualitative claim checked on the model: published 1 (the claim), computed 1 if it holds."""
+        return cls(quantity, 1.0, float(holds), "claim (1 = holds)", tolerance=0.0, note=note)
+
     def row(self) -> dict:
         """The results.json row; a failing row without a note says so."""
         note = self.note

@@ -177,10 +177,6 @@ def steady_sliding(velocity: float) -> dict[str, float]:
     return dict(zip(plant.output_names, plant.outputs(point.state, point.input)))
 
 
-def _claim(quantity: str, holds: bool, note: str) -> Comparison:
-    return Comparison(quantity, 1.0, float(holds), "claim (1 = holds)", tolerance=0.0, note=note)
-
-
 CREEP_VELOCITY, SLIDING_VELOCITIES = 1e-4, (0.3, 0.4)  # m/s: steady points that measure Table 3.2
 
 
@@ -228,15 +224,15 @@ def _stability_rows() -> list[Comparison]:
         Comparison("R2 Routh–Hurwitz: lower stable gain", STATED_RANGE[0], low,
                    note=f"the s⁰ row gives K > −a0 = {low:g}; the thesis's 0 is the restriction to positive "
                         "(negative-feedback) gain, not the Routh limit"),
-        _claim("R2 claim: every K in (0, 50) is stable", low <= STATED_RANGE[0] and STATED_RANGE[1] <= high,
+        Comparison.claim("R2 claim: every K in (0, 50) is stable", low <= STATED_RANGE[0] and STATED_RANGE[1] <= high,
                f"true, but only a small part of the stable range ({low:g}, {high:.1f})"),
-        _claim("R3 claim (Fig. 3.8): K = 10 gives a large steady-state error", error > 0.5,
+        Comparison.claim("R3 claim (Fig. 3.8): K = 10 gives a large steady-state error", error > 0.5,
                f"holds for (19): type 0, e_ss = 200/(200 + K) = {error:.3f} of the step"),
-        _claim("R3 claim (abstract): the uncontrolled system is unstable",
+        Comparison.claim("R3 claim (abstract): the uncontrolled system is unstable",
                not np.all(loop.poles().real < 0) or not np.all(thesis_plant().poles().real < 0),
                f"wrong: (19) and its K = 10 loop have all poles in the left half-plane (slowest "
                f"{loop.poles().real.max():.3f} 1/s)"),
-        _claim("R3 claim on the Table 3.1 plant: P control leaves a large steady-state error", physical_error > 0.5,
+        Comparison.claim("R3 claim on the Table 3.1 plant: P control leaves a large steady-state error", physical_error > 0.5,
                f"wrong for the physical plant: the valve-controlled piston integrates, e_ss = {physical_error:.1e}; "
                "the error in Fig. 3.8 is an artefact of (19)'s finite DC gain 1/200"),
     ]
@@ -251,7 +247,7 @@ def _physical_rows() -> list[Comparison]:
     coil_corner = float(-control.tf([1.0], [COIL_INDUCTANCE, COIL_RESISTANCE]).poles()[0].real)
     return [
         Comparison("§1.1 coil corner R_c/L_c of eq. (1)", 5000.0, coil_corner, "rad/s", tolerance=1e-9),
-        _claim("§1.1 claim (15): the coil/amplifier is a constant gain", coil_corner > 5 * VALVE_FREQUENCY,
+        Comparison.claim("§1.1 claim (15): the coil/amplifier is a constant gain", coil_corner > 5 * VALVE_FREQUENCY,
                f"holds by its time constant (corner {coil_corner / VALVE_FREQUENCY:.1f} × ω_v, more than the "
                "usual 5), not by 'L_f ≪ R_f' (mismatched units)"),
         Comparison("§1.7 K_q = K·√(P_s/2)", 0.0771, null.K_q, "m^2/s", tolerance=0.001),

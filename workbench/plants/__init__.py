@@ -8,12 +8,21 @@ from workbench.plants.actuators import AsymmetricCylinder, RotaryActuator, Symme
 from workbench.plants.base import OperatingPoint, Plant
 from workbench.plants.ehs_thesis import LuGreFriction, LuGreServo
 from workbench.plants.fluid import Fluid
+from workbench.plants.fluid_properties import (
+    MIL_PRF_5606H_LIMIT, MIL_PRF_5606H_PRODUCT_A, MIL_PRF_5606H_PRODUCT_B, ViscosityTable, fluid_at,
+)
 from workbench.plants.loads import MassLoad
+from workbench.plants.rotary_vane import (
+    DoubleVaneActuator, RotaryVaneChannel, ScaledVaneModel, load_pressure_linearization, null_point, vane_displacement,
+)
 from workbench.plants.servo import HydraulicCharacteristics, StrokeResonance, ValveControlledServo
 from workbench.plants.valve_dynamics import FirstOrderValve, SecondOrderValve, StaticValve
 from workbench.plants.valves import FourWayValve, ServoValve, ThreeWayValve, ValveCoefficients
 
 __all__ = [
+    "MIL_PRF_5606H_LIMIT", "MIL_PRF_5606H_PRODUCT_A", "MIL_PRF_5606H_PRODUCT_B", "DoubleVaneActuator",
+    "RotaryVaneChannel", "ScaledVaneModel", "ViscosityTable", "fluid_at", "load_pressure_linearization", "null_point",
+    "vane_displacement",
     "AsymmetricCylinder", "FirstOrderValve", "Fluid", "FourWayValve", "HydraulicCharacteristics", "LuGreFriction",
     "LuGreServo", "MassLoad",
     "OperatingPoint", "Plant", "RotaryActuator", "SecondOrderValve", "ServoValve", "StaticValve",
