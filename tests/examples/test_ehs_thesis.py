@@ -13,6 +13,8 @@ import control
 import numpy as np
 import pytest
 
+from workbench.plants.checks import assert_exact_jacobian_matches_finite_differences
+
 from workbench.analysis import gain_margin, static_gain
 from workbench.analysis.references import Step
 from workbench.analysis.simulation import simulate
@@ -167,19 +169,7 @@ def test_operating_point_is_steady(plant, point):
 
 
 def test_exact_jacobian_matches_central_differences(plant, point):
-    a, b, c, d = plant.jacobians(point)
-    scale = np.concatenate([plant.state_scale, plant.input_scale])
-    base = np.concatenate([point.state, point.input])
-    n = len(point.state)
-    for exact, function in ((np.hstack([a, b]), plant.derivatives), (np.hstack([c, d]), plant.outputs)):
-        columns = []
-        for k in range(base.size):
-            up, down = base.copy(), base.copy()
-            up[k] += 1e-6 * scale[k]
-            down[k] -= 1e-6 * scale[k]
-            columns.append((function(up[:n], up[n:]) - function(down[:n], down[n:])) / (2e-6 * scale[k]))
-        scaled, scaled_fd = exact * scale, np.column_stack(columns) * scale
-        np.testing.assert_allclose(scaled, scaled_fd, rtol=1e-6, atol=1e-6 * np.abs(scaled).max())
+    assert_exact_jacobian_matches_finite_differences(plant, point, rtol=1e-6)
 
 
 @pytest.mark.parametrize("velocity", [-0.2, 0.01, 0.032, 0.5])

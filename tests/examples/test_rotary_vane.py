@@ -15,6 +15,8 @@ import control
 import numpy as np
 import pytest
 
+from workbench.plants.checks import assert_exact_jacobian_matches_finite_differences
+
 from workbench.analysis import evaluate
 from workbench.errors import OperatingPointError, ParameterError
 from workbench.plants import Fluid, MassLoad, StaticValve, SymmetricCylinder, ThreeWayValve, ValveControlledServo
@@ -267,20 +269,7 @@ def _points(servo):
 @pytest.mark.parametrize("where", ["null", "moving"])
 def test_exact_jacobian_matches_central_differences(channel, temperature, where):
     plant = channel.servo(temperature)
-    point = _points(plant)[where]
-    a, b, c, d = plant.jacobians(point)
-    scale = np.concatenate([plant.state_scale, plant.input_scale])
-    base = np.concatenate([point.state, point.input])
-    n = len(point.state)
-    for exact, function in ((np.hstack([a, b]), plant.derivatives), (np.hstack([c, d]), plant.outputs)):
-        columns = []
-        for k in range(base.size):
-            up, down = base.copy(), base.copy()
-            up[k] += 1e-6 * scale[k]
-            down[k] -= 1e-6 * scale[k]
-            columns.append((function(up[:n], up[n:]) - function(down[:n], down[n:])) / (2e-6 * scale[k]))
-        scaled, scaled_fd = exact * scale, np.column_stack(columns) * scale
-        np.testing.assert_allclose(scaled, scaled_fd, rtol=1e-6, atol=1e-6 * np.abs(scaled).max())
+    assert_exact_jacobian_matches_finite_differences(plant, _points(plant)[where], rtol=1e-6)
 
 
 # -- the paper's three-state model against the exact linearization -----------------------------------------

@@ -12,6 +12,7 @@ import pytest
 from scipy.linalg import expm
 
 from workbench.analysis import evaluate
+from workbench.plants.checks import assert_exact_jacobian_matches_finite_differences
 from workbench.plants import (
     AsymmetricCylinder, FirstOrderValve, Fluid, FourWayValve, MassLoad, RotaryActuator, SecondOrderValve,
     StaticValve, SymmetricCylinder, ThreeWayValve, ValveControlledServo,
@@ -85,26 +86,7 @@ def test_symbolic_and_numeric_faces_agree(case):
 
 def test_exact_jacobian_matches_central_differences(case):
     servo, point = case
-    a, b, c, d = servo.jacobians(point)
-    for matrix, fd in ((np.hstack([a, b]), _central_difference(servo.derivatives, servo, point)),
-                       (np.hstack([c, d]), _central_difference(servo.outputs, servo, point))):
-        scale = np.concatenate([servo.state_scale, servo.input_scale])
-        scaled, scaled_fd = matrix * scale, fd * scale
-        np.testing.assert_allclose(scaled, scaled_fd, rtol=1e-6, atol=1e-6 * np.abs(scaled).max())
-
-
-def _central_difference(function, servo, point):
-    n = len(point.state)
-    base = np.concatenate([point.state, point.input])
-    scale = np.concatenate([servo.state_scale, servo.input_scale])
-    columns = []
-    for k in range(base.size):
-        h = 1e-6 * scale[k]
-        up, down = base.copy(), base.copy()
-        up[k] += h
-        down[k] -= h
-        columns.append((function(up[:n], up[n:]) - function(down[:n], down[n:])) / (2 * h))
-    return np.column_stack(columns)
+    assert_exact_jacobian_matches_finite_differences(servo, point, rtol=1e-6)
 
 
 def test_small_step_of_nonlinear_model_follows_linear_model(case):

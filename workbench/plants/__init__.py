@@ -6,6 +6,9 @@ derived from it by exact differentiation (:meth:`Plant.linearize`).
 
 from workbench.plants.actuators import AsymmetricCylinder, RotaryActuator, SymmetricCylinder
 from workbench.plants.base import OperatingPoint, Plant
+from workbench.plants.compliant_servo import (
+    CompliantResonances, CompliantServo, FlexibleCoupling, FlexibleMounting, Mode, SeriesSprings, load_feedback,
+)
 from workbench.plants.ehs_thesis import LuGreFriction, LuGreServo
 from workbench.plants.fluid import Fluid
 from workbench.plants.fluid_properties import (
@@ -20,6 +23,8 @@ from workbench.plants.valve_dynamics import FirstOrderValve, SecondOrderValve, S
 from workbench.plants.valves import FourWayValve, ServoValve, ThreeWayValve, ValveCoefficients
 
 __all__ = [
+    "CompliantResonances", "CompliantServo", "FlexibleCoupling", "FlexibleMounting", "Mode", "SeriesSprings",
+    "load_feedback",
     "MIL_PRF_5606H_LIMIT", "MIL_PRF_5606H_PRODUCT_A", "MIL_PRF_5606H_PRODUCT_B", "DoubleVaneActuator",
     "RotaryVaneChannel", "ScaledVaneModel", "ViscosityTable", "fluid_at", "load_pressure_linearization", "null_point",
     "vane_displacement",
