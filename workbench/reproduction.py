@@ -48,14 +48,16 @@ class Comparison:
                 "unit": self.unit, "rel_error": self.rel_error, "ok": self.ok, "note": note}
 
 
-def example_rows(path: Path) -> list[dict]:
-    """Run an example script's ``comparisons()`` and return its rows (the script is trusted project code)."""
-    name = f"workbench_example_{path.stem}"
+def load_example(path: Path):
+    """Import an example script (trusted project code) as a module, registered so its dataclasses work."""
+    name = f"workbench_example_{Path(path).stem}"
     spec = importlib.util.spec_from_file_location(name, path)
     module = importlib.util.module_from_spec(spec)
-    sys.modules[name] = module  # dataclasses in the script look their module up here
-    try:
-        spec.loader.exec_module(module)
-        return [comparison.row() for comparison in module.comparisons()]
-    finally:
-        sys.modules.pop(name, None)
+    sys.modules[name] = module
+    spec.loader.exec_module(module)
+    return module
+
+
+def example_rows(path: Path) -> list[dict]:
+    """Run an example script's ``comparisons()`` and return its rows."""
+    return [comparison.row() for comparison in load_example(path).comparisons()]

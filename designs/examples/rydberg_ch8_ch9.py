@@ -14,7 +14,7 @@ import numpy as np
 from workbench.analysis import analyse_loop, analyse_position_loop, evaluate
 from workbench.analysis.describing_functions import Saturation, Threshold
 from workbench.controllers import PID, ServoController, VelocityFeedForward
-from workbench.reproduction import Comparison
+from workbench.reproduction import Comparison, load_example
 from workbench.tuning import critical_gain, takahashi
 
 RATED_CURRENT = 0.05
@@ -22,11 +22,7 @@ RATED_CURRENT = 0.05
 
 def _section_7_1():
     """The §7.1 servo of the sibling example (one definition of its parameters)."""
-    import importlib.util
-    spec = importlib.util.spec_from_file_location("rydberg_7_1", Path(__file__).with_name("rydberg_7_1.py"))
-    module = importlib.util.module_from_spec(spec)
-    spec.loader.exec_module(module)
-    return module
+    return load_example(Path(__file__).with_name("rydberg_7_1.py"))
 
 
 def _appendix_servo():

@@ -4,7 +4,6 @@ Tolerances sit next to each number; the published values are those of the digest
 eq. 19, the stated range "0 < K < 50") and its recomputed [C] values where it prints them.
 """
 
-import importlib.util
 import math
 from dataclasses import replace
 from pathlib import Path
@@ -14,6 +13,7 @@ import numpy as np
 import pytest
 
 from workbench.plants.checks import assert_exact_jacobian_matches_finite_differences
+from workbench.reproduction import load_example
 
 from workbench.analysis import gain_margin, static_gain
 from workbench.analysis.references import Step
@@ -43,10 +43,7 @@ NOT_OK = {
 
 @pytest.fixture(scope="module")
 def example():
-    spec = importlib.util.spec_from_file_location("ehs_thesis_example", EXAMPLE)
-    module = importlib.util.module_from_spec(spec)
-    spec.loader.exec_module(module)
-    return module
+    return load_example(EXAMPLE)
 
 
 @pytest.fixture(scope="module")

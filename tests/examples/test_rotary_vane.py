@@ -6,7 +6,6 @@ Tolerances sit next to each number; the published values are the paper's (digest
 marked "digest §3 [C]", the digest's recomputations.
 """
 
-import importlib.util
 import math
 from dataclasses import replace
 from pathlib import Path
@@ -16,6 +15,7 @@ import numpy as np
 import pytest
 
 from workbench.plants.checks import assert_exact_jacobian_matches_finite_differences
+from workbench.reproduction import load_example
 
 from workbench.analysis import evaluate
 from workbench.errors import OperatingPointError, ParameterError
@@ -43,10 +43,7 @@ NOT_OK = {
 
 @pytest.fixture(scope="module")
 def example():
-    spec = importlib.util.spec_from_file_location("rotary_vane_example", EXAMPLE)
-    module = importlib.util.module_from_spec(spec)
-    spec.loader.exec_module(module)
-    return module
+    return load_example(EXAMPLE)
 
 
 @pytest.fixture(scope="module")
