@@ -119,3 +119,11 @@ def test_error_budget_of_section_7_1(section_7_1, section_7_1_servo):
     assert budget.threshold_error == pytest.approx(0.01 * 0.05 / (0.1 * 25.0), rel=1e-12)
     assert budget.load_force_error == pytest.approx(1.0e4 / analysis.static_stiffness, rel=1e-12)
     assert budget.passed
+
+
+def test_a_crossing_that_lands_on_the_grid_is_found():
+    """refined_roots: a zero exactly at a grid point is a root (a phase crossover at a grid frequency)."""
+    from workbench.analysis.frequency import refined_roots
+    grid = np.array([1.0, 2.0, 3.0, 4.0])
+    values = grid - 3.0
+    assert refined_roots(lambda w: w - 3.0, grid, values) == [3.0]

@@ -89,11 +89,12 @@ def frequency_grid(system: control.StateSpace, low: float | None = None, high: f
 
 
 def refined_roots(function, grid: np.ndarray, values: np.ndarray) -> list[float]:
-    """Roots of a real function of ω bracketed by sign changes of ``values`` on ``grid`` (Brent's method)."""
-    roots = []
+    """Roots of a real function of ω bracketed by sign changes of ``values`` on ``grid`` (Brent's method),
+    plus grid points where the value is exactly zero (a crossing that lands on the grid)."""
+    roots = [float(w) for w, v in zip(grid, values) if v == 0]
     for k in np.nonzero(np.sign(values[:-1]) * np.sign(values[1:]) < 0)[0]:
         roots.append(brentq(function, grid[k], grid[k + 1], xtol=1e-14 * grid[k], rtol=1e-13))
-    return roots
+    return sorted(roots)
 
 
 def real_axis_crossings(loop: control.StateSpace) -> list[float]:

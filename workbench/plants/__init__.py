@@ -14,6 +14,7 @@ from workbench.plants.fluid import Fluid
 from workbench.plants.fluid_properties import (
     MIL_PRF_5606H_LIMIT, MIL_PRF_5606H_PRODUCT_A, MIL_PRF_5606H_PRODUCT_B, ViscosityTable, fluid_at,
 )
+from workbench.plants.lever_load import LeverLoad, LeverServo
 from workbench.plants.loads import MassLoad
 from workbench.plants.rotary_vane import (
     DoubleVaneActuator, RotaryVaneChannel, ScaledVaneModel, load_pressure_linearization, null_point, vane_displacement,
@@ -23,6 +24,7 @@ from workbench.plants.valve_dynamics import FirstOrderValve, SecondOrderValve, S
 from workbench.plants.valves import FourWayValve, ServoValve, ThreeWayValve, ValveCoefficients
 
 __all__ = [
+    "LeverLoad", "LeverServo",
     "CompliantResonances", "CompliantServo", "FlexibleCoupling", "FlexibleMounting", "Mode", "SeriesSprings",
     "load_feedback",
     "MIL_PRF_5606H_LIMIT", "MIL_PRF_5606H_PRODUCT_A", "MIL_PRF_5606H_PRODUCT_B", "DoubleVaneActuator",
