@@ -16,6 +16,7 @@ from workbench.plants.fluid_properties import (
 )
 from workbench.plants.lever_load import LeverLoad, LeverServo
 from workbench.plants.loads import MassLoad
+from workbench.plants.pump_drives import PumpControlledDrive
 from workbench.plants.rotary_vane import (
     DoubleVaneActuator, RotaryVaneChannel, ScaledVaneModel, load_pressure_linearization, null_point, vane_displacement,
 )
@@ -24,6 +25,7 @@ from workbench.plants.valve_dynamics import FirstOrderValve, SecondOrderValve, S
 from workbench.plants.valves import FourWayValve, ServoValve, ThreeWayValve, ValveCoefficients
 
 __all__ = [
+    "PumpControlledDrive",
     "LeverLoad", "LeverServo",
     "CompliantResonances", "CompliantServo", "FlexibleCoupling", "FlexibleMounting", "Mode", "SeriesSprings",
     "load_feedback",
