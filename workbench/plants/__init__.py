@@ -25,15 +25,12 @@ from workbench.plants.valve_dynamics import FirstOrderValve, SecondOrderValve, S
 from workbench.plants.valves import FourWayValve, ServoValve, ThreeWayValve, ValveCoefficients
 
 __all__ = [
-    "PumpControlledDrive",
-    "LeverLoad", "LeverServo",
-    "CompliantResonances", "CompliantServo", "FlexibleCoupling", "FlexibleMounting", "Mode", "SeriesSprings",
-    "load_feedback",
-    "MIL_PRF_5606H_LIMIT", "MIL_PRF_5606H_PRODUCT_A", "MIL_PRF_5606H_PRODUCT_B", "DoubleVaneActuator",
-    "RotaryVaneChannel", "ScaledVaneModel", "ViscosityTable", "fluid_at", "load_pressure_linearization", "null_point",
-    "vane_displacement",
-    "AsymmetricCylinder", "FirstOrderValve", "Fluid", "FourWayValve", "HydraulicCharacteristics", "LuGreFriction",
-    "LuGreServo", "MassLoad",
-    "OperatingPoint", "Plant", "RotaryActuator", "SecondOrderValve", "ServoValve", "StaticValve",
-    "StrokeResonance", "SymmetricCylinder", "ThreeWayValve", "ValveCoefficients", "ValveControlledServo",
+    "AsymmetricCylinder", "CompliantResonances", "CompliantServo", "DoubleVaneActuator", "FirstOrderValve",
+    "FlexibleCoupling", "FlexibleMounting", "Fluid", "FourWayValve", "HydraulicCharacteristics", "LeverLoad",
+    "LeverServo", "LuGreFriction", "LuGreServo", "MIL_PRF_5606H_LIMIT", "MIL_PRF_5606H_PRODUCT_A",
+    "MIL_PRF_5606H_PRODUCT_B", "MassLoad", "Mode", "OperatingPoint", "Plant", "PumpControlledDrive",
+    "RotaryActuator", "RotaryVaneChannel", "ScaledVaneModel", "SecondOrderValve", "SeriesSprings", "ServoValve",
+    "StaticValve", "StrokeResonance", "SymmetricCylinder", "ThreeWayValve", "ValveCoefficients",
+    "ValveControlledServo", "ViscosityTable", "fluid_at", "load_feedback", "load_pressure_linearization",
+    "null_point", "vane_displacement",
 ]
