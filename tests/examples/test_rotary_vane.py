@@ -15,7 +15,7 @@ import numpy as np
 import pytest
 
 from workbench.plants.checks import assert_exact_jacobian_matches_finite_differences
-from workbench.reproduction import load_example
+from workbench.reproduction import example_rows, load_example
 
 from workbench.analysis import evaluate
 from workbench.errors import OperatingPointError, ParameterError
@@ -47,8 +47,8 @@ def example():
 
 
 @pytest.fixture(scope="module")
-def rows(example):
-    return {row["quantity"]: row for row in (comparison.row() for comparison in example.comparisons())}
+def rows():
+    return {row["quantity"]: row for row in example_rows(EXAMPLE)}
 
 
 @pytest.fixture(scope="module")
