@@ -16,6 +16,9 @@ from workbench.plants.fluid_properties import (
 )
 from workbench.plants.lever_load import LeverLoad, LeverServo
 from workbench.plants.loads import MassLoad
+from workbench.plants.manipulator_joint import (
+    HystereticSecondOrderValve, LoadForceDynamics, SweptRotaryActuator, load_force_dynamics, supply_power,
+)
 from workbench.plants.pump_drives import PumpControlledDrive
 from workbench.plants.rotary_vane import (
     DoubleVaneActuator, RotaryVaneChannel, ScaledVaneModel, load_pressure_linearization, null_point, vane_displacement,
@@ -26,11 +29,12 @@ from workbench.plants.valves import FourWayValve, ServoValve, ThreeWayValve, Val
 
 __all__ = [
     "AsymmetricCylinder", "CompliantResonances", "CompliantServo", "DoubleVaneActuator", "FirstOrderValve",
-    "FlexibleCoupling", "FlexibleMounting", "Fluid", "FourWayValve", "HydraulicCharacteristics", "LeverLoad",
-    "LeverServo", "LuGreFriction", "LuGreServo", "MIL_PRF_5606H_LIMIT", "MIL_PRF_5606H_PRODUCT_A",
-    "MIL_PRF_5606H_PRODUCT_B", "MassLoad", "Mode", "OperatingPoint", "Plant", "PumpControlledDrive",
-    "RotaryActuator", "RotaryVaneChannel", "ScaledVaneModel", "SecondOrderValve", "SeriesSprings", "ServoValve",
-    "StaticValve", "StrokeResonance", "SymmetricCylinder", "ThreeWayValve", "ValveCoefficients",
-    "ValveControlledServo", "ViscosityTable", "fluid_at", "load_feedback", "load_pressure_linearization",
-    "null_point", "vane_displacement",
+    "FlexibleCoupling", "FlexibleMounting", "Fluid", "FourWayValve", "HydraulicCharacteristics",
+    "HystereticSecondOrderValve", "LeverLoad", "LeverServo", "LoadForceDynamics", "LuGreFriction", "LuGreServo",
+    "MIL_PRF_5606H_LIMIT", "MIL_PRF_5606H_PRODUCT_A", "MIL_PRF_5606H_PRODUCT_B", "MassLoad", "Mode",
+    "OperatingPoint", "Plant", "PumpControlledDrive", "RotaryActuator", "RotaryVaneChannel", "ScaledVaneModel",
+    "SecondOrderValve", "SeriesSprings", "ServoValve", "StaticValve", "StrokeResonance", "SweptRotaryActuator",
+    "SymmetricCylinder", "ThreeWayValve", "ValveCoefficients", "ValveControlledServo", "ViscosityTable", "fluid_at",
+    "load_feedback", "load_force_dynamics", "load_pressure_linearization", "null_point", "supply_power",
+    "vane_displacement",
 ]
