@@ -203,11 +203,9 @@ def test_module_entry_point_runs():
 
 def test_design_script_gives_the_same_result_as_the_design_file(appendix_run):
     """designs/rydberg_appendix1.py builds the same design with the API (issue 5, item 1)."""
-    import importlib.util
-    spec = importlib.util.spec_from_file_location("appendix_script", ROOT / "designs" / "rydberg_appendix1.py")
-    script = importlib.util.module_from_spec(spec)
-    spec.loader.exec_module(script)
+    from workbench.reproduction import load_example
     from workbench.run import run_design
+    script = load_example(ROOT / "designs" / "rydberg_appendix1.py")
     scripted = run_design(script.design(), tune=True)
     _, _, from_file = appendix_run
     for key in ("K_v", "gain_margin_db", "static_stiffness_N_per_m", "bandwidth_rad_s"):

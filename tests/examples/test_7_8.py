@@ -5,7 +5,6 @@ Reference numbers: rydberg_ch6-7.md §2.3.10, §3.2 N8/N9, §3.4 (fixture), §6.
 
 from __future__ import annotations
 
-import importlib.util
 import math
 from pathlib import Path
 
@@ -16,22 +15,16 @@ from workbench.errors import ParameterError
 from workbench.plants.base import OperatingPoint
 from workbench.plants.checks import assert_exact_jacobian_matches_finite_differences
 from workbench.plants.lever_load import LeverLoad, LeverServo
+from workbench.reproduction import load_example
 
 EXAMPLE = Path(__file__).parents[2] / "designs" / "examples" / "rydberg_7_8.py"
-spec = importlib.util.spec_from_file_location("rydberg_7_8", EXAMPLE)
-example = importlib.util.module_from_spec(spec)
-spec.loader.exec_module(example)
+example = load_example(EXAMPLE)
 
 
 @pytest.fixture(scope="module")
 def design():
     """The 100-bar design of §2.3.10 b (digest §3.4 fixture) and its full-stroke design position."""
     return example.designed_for(100e5)
-
-
-@pytest.fixture(scope="module")
-def rows():
-    return {row.quantity: row for row in example.comparisons()}
 
 
 def test_lever_geometry_closed_forms():
@@ -134,19 +127,19 @@ def test_pressure_scaling_laws():
 
 def test_fixture_numbers(rows):
     """Digest §3.4 (two to four significant figures, tolerance 5e-3) and N9 ratios (1e-3)."""
-    assert rows["§3.4 fixture 100 bar: ωh"].computed == pytest.approx(31.32, rel=5e-3)
-    assert rows["§3.4 fixture 300 bar: δh"].computed == pytest.approx(0.846, rel=5e-3)
-    assert rows["N8/N9 300/100 bar: δh ratio (∝ pLmax^3/2)"].computed == pytest.approx(5.196, rel=1e-3)
+    assert rows["§3.4 fixture 100 bar: ωh"]["computed"] == pytest.approx(31.32, rel=5e-3)
+    assert rows["§3.4 fixture 300 bar: δh"]["computed"] == pytest.approx(0.846, rel=5e-3)
+    assert rows["N8/N9 300/100 bar: δh ratio (∝ pLmax^3/2)"]["computed"] == pytest.approx(5.196, rel=1e-3)
 
 
 def test_every_row_is_ok_except_the_printed_mt(rows):
-    failing = [name for name, row in rows.items() if not row.ok]
+    failing = [name for name, row in rows.items() if not row["ok"]]
     assert failing and all("printed Mt" in name for name in failing)
     for name in failing:  # the misprint is off by exactly U² = 4
-        assert rows[name].computed / rows[name].published == pytest.approx(example.GEAR**2, rel=1e-6)
+        assert rows[name]["computed"] / rows[name]["published"] == pytest.approx(example.GEAR**2, rel=1e-6)
 
 
 def test_fig_7_25_claims(rows):
     for name in ("Fig 7-25: fewer oscillations as pLmax rises 100 → 200 → 300 bar (linear)",
                  "Fig 7-25: fewer oscillations as pLmax rises 100 → 200 → 300 bar (nonlinear simulation)"):
-        assert rows[name].ok, rows[name].note
+        assert rows[name]["ok"], rows[name]["note"]

@@ -13,7 +13,6 @@ import numpy as np
 import pytest
 
 from workbench.plants.checks import assert_exact_jacobian_matches_finite_differences
-from workbench.reproduction import example_rows, load_example
 
 from workbench.analysis import gain_margin, static_gain
 from workbench.analysis.references import Step
@@ -39,16 +38,6 @@ NOT_OK = {
     "§1.7 ω_h (X_s = half stroke, as eqs. (9)/(10) read)",
     "§2.2 pre-sliding damping with the model's viscous α₂",
 }
-
-
-@pytest.fixture(scope="module")
-def example():
-    return load_example(EXAMPLE)
-
-
-@pytest.fixture(scope="module")
-def rows():
-    return {row["quantity"]: row for row in example_rows(EXAMPLE)}
 
 
 @pytest.fixture(scope="module")

@@ -24,22 +24,11 @@ from workbench.plants.flapper_nozzle import (
 )
 from workbench.plants.flapper_nozzle_servo import FlapperNozzleForceServo, Pendulum
 from workbench.plants.transmission_line import TransmissionLine
-from workbench.reproduction import example_rows, load_example
 
 EXAMPLE = Path(__file__).parents[2] / "designs" / "examples" / "force_control.py"
 #: Table 1 as printed contradicts Fig. 3 (a settling step): each such row must carry a note
 NOT_OK = {"Fig. 3 (a settling 30 mA step) with Table 1 as printed, K_θ = 9.45e-4 N·m/rad"}
 READINGS = (ARMATURE_STIFFNESS_CORRECTED, ARMATURE_STIFFNESS_AS_PRINTED)
-
-
-@pytest.fixture(scope="module")
-def example():
-    return load_example(EXAMPLE)
-
-
-@pytest.fixture(scope="module")
-def rows():
-    return {row["quantity"]: row for row in example_rows(EXAMPLE)}
 
 
 @pytest.fixture(scope="module")

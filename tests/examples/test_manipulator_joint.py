@@ -17,22 +17,11 @@ from workbench.errors import ParameterError
 from workbench.plants.base import OperatingPoint
 from workbench.plants.checks import assert_exact_jacobian_matches_finite_differences
 from workbench.plants.manipulator_joint import HystereticSecondOrderValve, SweptRotaryActuator, supply_power
-from workbench.reproduction import load_example
 
 EXAMPLE = Path(__file__).parents[2] / "designs" / "examples" / "manipulator_joint.py"
 NOT_OK = {"§1.6 classic third-order form as printed, √(P_s − sgn(u)·x₃)"}
 VALVE = HystereticSecondOrderValve(natural_frequency=600.0, damping=0.7, hysteresis=3600.0, max_rate=200.0,
                                    max_acceleration=1.8e5, rate_width=4.0)
-
-
-@pytest.fixture(scope="module")
-def example():
-    return load_example(EXAMPLE)
-
-
-@pytest.fixture(scope="module")
-def rows(example):
-    return [comparison.row() for comparison in example.comparisons()]
 
 
 @pytest.fixture(scope="module")
@@ -98,9 +87,9 @@ def test_exact_jacobian_matches_finite_differences(example, joint, position):
 
 # -- the example's rows ------------------------------------------------------------------------------------
 def test_rows_hold_except_the_printed_classic_form(rows):
-    failing = {row["quantity"] for row in rows if not row["ok"]}
+    failing = {row["quantity"] for row in rows.values() if not row["ok"]}
     assert failing == NOT_OK
-    assert all(row["note"] for row in rows)
+    assert all(row["note"] for row in rows.values())
 
 
 def test_printed_classic_form_is_off_by_the_root_of_two(example):

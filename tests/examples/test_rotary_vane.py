@@ -15,7 +15,6 @@ import numpy as np
 import pytest
 
 from workbench.plants.checks import assert_exact_jacobian_matches_finite_differences
-from workbench.reproduction import example_rows, load_example
 
 from workbench.analysis import evaluate
 from workbench.errors import OperatingPointError, ParameterError
@@ -39,16 +38,6 @@ NOT_OK = {
     "§3 valve flow at P_L = 70 bar, 8 L/min rated at 70 bar (Moog rule)",
     "§2 torque V_r·P at P_1 = 140 bar (SI, kgf·m = 9.80665 N·m)",
 }
-
-
-@pytest.fixture(scope="module")
-def example():
-    return load_example(EXAMPLE)
-
-
-@pytest.fixture(scope="module")
-def rows():
-    return {row["quantity"]: row for row in example_rows(EXAMPLE)}
 
 
 @pytest.fixture(scope="module")

@@ -1,0 +1,17 @@
+"""Shared fixtures of the example tests: each test module names its script in ``EXAMPLE``."""
+
+import pytest
+
+from workbench.reproduction import example_rows, load_example
+
+
+@pytest.fixture(scope="module")
+def example(request):
+    """The module's example script, imported."""
+    return load_example(request.module.EXAMPLE)
+
+
+@pytest.fixture(scope="module")
+def rows(request):
+    """The script's published-vs-computed rows, by quantity."""
+    return {row["quantity"]: row for row in example_rows(request.module.EXAMPLE)}
