@@ -91,7 +91,7 @@ def command_run(arguments, terminal: Terminal, tune: bool) -> int:
     from workbench.design import load_design
     from workbench.report import write_report
     from workbench.files import write_atomic
-    from workbench.results import finite_json
+    from workbench.serialization import finite_json
     from workbench.run import run_design
     design = load_design(arguments.design)
     results = finite_json(run_design(design, tune=tune, progress=terminal.progress))
@@ -134,7 +134,7 @@ def _reproductions() -> dict[str, Path]:
 def _rows(path: Path, terminal: Terminal) -> list[dict]:
     from workbench.design import load_design
     from workbench.reproduction import example_rows
-    from workbench.results import finite_json
+    from workbench.serialization import finite_json
     from workbench.run import run_design
     if path.suffix == ".py":
         return example_rows(path)
@@ -143,7 +143,7 @@ def _rows(path: Path, terminal: Terminal) -> list[dict]:
 
 
 def command_reproduce(arguments, terminal: Terminal) -> int:
-    from workbench.results import finite_json
+    from workbench.serialization import finite_json
     available = _reproductions()
     names = sorted(available) if arguments.all or not arguments.names else arguments.names
     unknown = [name for name in names if name not in available]

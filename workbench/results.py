@@ -9,8 +9,6 @@ from __future__ import annotations
 import dataclasses
 import datetime
 import importlib.metadata
-import json
-import math
 import platform
 
 import control
@@ -29,26 +27,6 @@ from workbench.tuning.studies import MonteCarloResult
 
 SCHEMA = "workbench.results/1"
 DEPENDENCIES = ("casadi", "control", "numpy", "scipy", "cvxpy", "osqp", "matplotlib", "pint", "jinja2")
-
-
-def finite_json(value):
-    """``value`` with non-finite floats as the strings "inf", "-inf", "nan" and numpy scalars as Python numbers."""
-    if isinstance(value, (float, np.floating)):
-        value = float(value)
-        return value if math.isfinite(value) else str(value)
-    if isinstance(value, (np.integer,)):
-        return int(value)
-    if isinstance(value, np.bool_):
-        return bool(value)
-    if isinstance(value, dict):
-        return {str(k): finite_json(v) for k, v in value.items()}
-    if isinstance(value, (list, tuple, np.ndarray)):
-        return [finite_json(v) for v in value]
-    return value
-
-
-def to_json(results: dict) -> str:
-    return json.dumps(finite_json(results), indent=1, ensure_ascii=False)
 
 
 def _parameters(obj) -> dict:

@@ -32,7 +32,6 @@ class Actuator:
     external_leakage: float = 0.0
 
     position_unit = "m"
-    force_unit = "N"
 
     def __post_init__(self) -> None:
         owner = type(self).__name__
@@ -195,7 +194,6 @@ class RotaryActuator(Actuator):
     angle_range: tuple[float, float] = (-math.inf, math.inf)
 
     position_unit = "rad"
-    force_unit = "N*m"
 
     def __post_init__(self) -> None:
         super().__post_init__()

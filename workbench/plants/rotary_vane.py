@@ -115,7 +115,6 @@ class DoubleVaneActuator(Actuator):
     printed_volumes: bool = False
 
     position_unit = "rad"
-    force_unit = "N*m"
 
     def __post_init__(self) -> None:
         super().__post_init__()

@@ -205,7 +205,7 @@ class CasadiTuner:
         best, iterations, retries = None, 0, 0
         for initial in starts:
             values, margin, previous, evidences = initial, self.initial_margin, math.inf, None
-            for attempt in range(self.max_retries + 1):
+            for _ in range(self.max_retries + 1):
                 built = self._build(problem, values, margin, elastic=False, evidences=evidences)
                 evidences = None
                 solution, solved = self._solve(built)

@@ -13,7 +13,6 @@ import math
 from dataclasses import asdict, dataclass, field
 
 import control
-import numpy as np
 
 from workbench.analysis.closed_loop import LoopAnalysis, analyse_loop, analyse_plant_loop
 from workbench.analysis.references import Constant, Step
@@ -22,6 +21,7 @@ from workbench.controllers.servo_controller import ServoController
 from workbench.errors import ParameterError
 from workbench.plants.base import OperatingPoint
 from workbench.plants.servo import ValveControlledServo
+from workbench.serialization import finite_json, restore_json
 from workbench.specs.base import Evidence, Spec, Verdict
 
 
@@ -238,34 +238,12 @@ class TuningResult:
 
     def to_json(self) -> str:
         """JSON text (non-finite numbers as strings "inf", "-inf", "nan")."""
-        return json.dumps(_finite(asdict(self)), indent=2)
+        return json.dumps(finite_json(asdict(self)), indent=2)
 
     @classmethod
     def from_json(cls, text: str) -> "TuningResult":
-        data = _restore(json.loads(text))
+        data = restore_json(json.loads(text))
         data["verdicts"] = tuple(Verdict(**v) for v in data["verdicts"])
         for name in ("active_constraints", "conflicting"):
             data[name] = tuple(data[name])
         return cls(**data)
-
-
-def _finite(value):
-    if isinstance(value, float) and not math.isfinite(value):
-        return str(value)
-    if isinstance(value, dict):
-        return {k: _finite(v) for k, v in value.items()}
-    if isinstance(value, (list, tuple)):
-        return [_finite(v) for v in value]
-    if isinstance(value, (np.floating, np.integer)):
-        return _finite(float(value))
-    return value
-
-
-def _restore(value):
-    if value in ("inf", "-inf", "nan"):
-        return float(value)
-    if isinstance(value, dict):
-        return {k: _restore(v) for k, v in value.items()}
-    if isinstance(value, list):
-        return [_restore(v) for v in value]
-    return value
