@@ -211,3 +211,11 @@ def test_design_script_gives_the_same_result_as_the_design_file(appendix_run):
     for key in ("K_v", "gain_margin_db", "static_stiffness_N_per_m", "bandwidth_rad_s"):
         assert scripted["loop"][key] == pytest.approx(from_file["loop"][key], rel=1e-6), key
     assert scripted["passed"] == from_file["passed"]
+
+
+@pytest.mark.parametrize("content", ['{"schema": "other/1"}', "[1, 2]", "not json"], ids=["schema", "array", "text"])
+def test_report_rejects_files_that_are_not_results(tmp_path, capsys, content):
+    path = tmp_path / "results.json"
+    path.write_text(content, encoding="utf-8")
+    assert main(["report", str(path), "--quiet"]) == 2
+    assert str(path) in _one_line_error(capsys)

@@ -14,7 +14,7 @@ import sys
 from pathlib import Path
 
 from workbench import __version__, controllers, plants, specs
-from workbench.errors import DesignFileError, WorkbenchError
+from workbench.errors import DesignFileError, ResultsError, WorkbenchError
 
 #: the public building blocks, in the order an engineer assembles them
 MODELS = (
@@ -178,10 +178,13 @@ def command_report(arguments, terminal: Terminal) -> int:
         results = json.loads(path.read_text(encoding="utf-8"))
     except (UnicodeDecodeError, json.JSONDecodeError) as error:
         raise DesignFileError(f"{path}: not a results.json file ({error})") from error
-    if not isinstance(results, dict) or results.get("schema") != "workbench.results/1":
-        raise DesignFileError(f"{path}: not a workbench results file (schema workbench.results/1 expected)")
+    if not isinstance(results, dict):
+        raise DesignFileError(f"{path}: not a workbench results file (a JSON object is expected)")
     directory = Path(arguments.output) if arguments.output else path.parent
-    write_report(results, directory)
+    try:
+        write_report(results, directory)
+    except ResultsError as error:
+        raise DesignFileError(f"{path}: {error}") from error
     terminal.progress(f"wrote {directory / 'index.html'}")
     return 0 if results.get("passed") else 1
 

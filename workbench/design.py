@@ -70,6 +70,8 @@ FEEDBACKS = {"velocity": controllers.VelocityFeedback, "acceleration": controlle
 #: extra (non-limit) fields of the specs that have them, with units
 SPEC_FIELDS = {"dynamic_compliance": {"band": "rad/s"}, "damping": {"frequency_limit": "rad/s"},
                "velocity_error": {"velocity": "m/s"}, "overshoot": {"horizon": "s"}}
+#: spec fields given as [low, high]
+PAIR_FIELDS = {"band"}
 MISSING = object()
 
 
@@ -347,15 +349,18 @@ def _controller(table: _Table) -> controllers.ServoController:
 
 
 def _spec(table: _Table) -> specs.Spec:
+    """A spec: its ``limit`` in the spec's unit and its extra fields; required exactly where the class has no default."""
     cls = specs.SPECS[table.text("kind", specs.SPECS)]
+    units = {"limit": cls.unit, **SPEC_FIELDS.get(cls.kind, {})}
     values = {"hard": table.flag("hard", True)}
-    if table.has("limit") or cls is not specs.CavitationSpec:
-        values["limit"] = table.number("limit", cls.unit)
-    for name, unit in SPEC_FIELDS.get(cls.kind, {}).items():
-        if name == "band":
-            values[name] = table.pair(name, unit)
-        elif table.has(name) or name == "velocity":
-            values[name] = table.number(name, unit)
+    for field in dataclasses.fields(cls):
+        if field.name not in units:
+            continue
+        required = field.default is dataclasses.MISSING and field.default_factory is dataclasses.MISSING
+        read = table.pair if field.name in PAIR_FIELDS else table.number
+        value = read(field.name, units[field.name], MISSING if required else None)
+        if value is not None:
+            values[field.name] = value
     table.done()
     return _construct(cls, table, values)
 

@@ -71,7 +71,7 @@ def series(design: Design, scenarios: tuple[Scenario, ...], analyses: list[LoopA
     nonlinear = simulate(design.servo, controller, Step(design.step, initial=start), design.duration,
                          load_force=Constant(float(nominal.point.input[1])), initial=nominal.point)
     channel = analysis.loop.channel("position", "reference")
-    times = nonlinear.time if not controller.sampled else np.arange(nonlinear.time.size) * controller.sample_time
+    times = nonlinear.time
     linear = control.forced_response(channel, T=times, U=np.full(times.size, design.step)).outputs
     overshoot = next((s.limit for s in design.specs if s.kind == "overshoot"), None)
     stiffness_limit = next((s.limit for s in design.specs if s.kind == "static_stiffness"), None)
