@@ -7,7 +7,6 @@ from typing import Callable
 
 from workbench.design import Design, MonteCarloSettings
 from workbench.errors import WorkbenchError
-from workbench.plants import Fluid
 from workbench.results import build_results
 from workbench.tuning.casadi_tuner import CasadiTuner
 from workbench.tuning.problem import TuningProblem
@@ -18,8 +17,8 @@ def _sampler(design: Design, settings: MonteCarloSettings):
     def sample(rng):
         servo = design.servo
         if settings.bulk_modulus is not None:
-            servo = dataclasses.replace(servo, fluid=dataclasses.replace(servo.fluid, bulk_modulus=rng.uniform(
-                *settings.bulk_modulus)) if isinstance(servo.fluid, Fluid) else servo.fluid)
+            fluid = dataclasses.replace(servo.fluid, bulk_modulus=rng.uniform(*settings.bulk_modulus))
+            servo = dataclasses.replace(servo, fluid=fluid)
         if settings.mass is not None:
             servo = dataclasses.replace(servo, load=dataclasses.replace(servo.load, mass=rng.uniform(*settings.mass)))
         if settings.centre_leakage is not None:

@@ -164,3 +164,15 @@ def test_fuzzed_designs_fail_only_with_design_errors(changes):
         parse_design(data, "fuzz.toml").problem()
     except DesignFileError as error:
         assert str(error).startswith("fuzz.toml") and "\n" not in str(error)
+
+
+def test_monte_carlo_section_runs_and_reaches_the_results():
+    from workbench.run import run_design
+    data = appendix_data()
+    data["monte_carlo"] = {"draws": 3, "seed": 2, "bulk_modulus": ["0.8 GPa", "1.2 GPa"], "mass": ["800 kg", "1000 kg"],
+                           "centre_leakage": ["1e-11 m^5/(N*s)", "1.4e-11 m^5/(N*s)"]}
+    design = parse_design(data, "mc.toml")
+    assert design.monte_carlo.bulk_modulus == (0.8e9, 1.2e9)
+    results = run_design(design, tune=False)
+    assert results["monte_carlo"]["draws"] == 3
+    assert 0 <= results["monte_carlo"]["passed"] <= 3

@@ -141,7 +141,7 @@ class CasadiTuner:
                         else:
                             penalties.append((name, slack))
             gains.append(self._objective_term(problem, loop, evidence, p_sym, z, z_sym, values))
-        objective = self._combine(problem, opti, gains, guesses)
+        objective = self._combine(problem, opti, z, gains, guesses)
         cost = objective
         if penalties:
             cost = cost + self.soft_weight * ca.sum1(ca.vertcat(*[s for _, s in penalties]))
@@ -172,11 +172,10 @@ class CasadiTuner:
         return value(ca.Function("values", [z_sym], [values])(z))
 
     @staticmethod
-    def _combine(problem, opti, terms, guesses):
+    def _combine(problem, opti, z, terms, guesses):
+        """The objective to minimise: −(worst K_v), the summed ISE, or the scaled distance to the lower bounds."""
         if problem.objective.kind == "gains":
-            parameters = problem.controller.parameters
-            tunable = [p for p in parameters if p.tunable]
-            z = guesses[0][0]
+            tunable = [p for p in problem.controller.parameters if p.tunable]
             return ca.sumsqr(z - ca.DM([math.log(p.lower) if p.lower > 0 else 0.0 for p in tunable]))
         if problem.objective.kind == "loop_gain":
             worst = opti.variable()
