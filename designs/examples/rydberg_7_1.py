@@ -18,10 +18,12 @@ AREA, FLOW_GAIN, AMPLIFIER, TRANSDUCER = 2.5e-3, 0.02, 0.1, 25.0
 SUPPLY, RATED_CURRENT, RATED_DROP = 21e6, 0.05, 70e5  # not given in §7.1; they do not enter the linear model
 
 
-def servo() -> ValveControlledServo:
+def servo(**valve_options) -> ValveControlledServo:
+    """The §7.1 servo; ``valve_options`` (e.g. ``dynamics``) go to its FourWayValve."""
     rated_flow = FLOW_GAIN * RATED_CURRENT / math.sqrt(SUPPLY / RATED_DROP)  # so that Kqi0 = 0.02 m³/(A·s)
     return ValveControlledServo(
-        valve=FourWayValve(rated_flow=rated_flow, rated_current=RATED_CURRENT, centre_leakage=1.0e-11),
+        valve=FourWayValve(rated_flow=rated_flow, rated_current=RATED_CURRENT, centre_leakage=1.0e-11,
+                           **valve_options),
         actuator=SymmetricCylinder(piston_area=AREA, stroke=0.4), load=MassLoad(mass=1500.0),
         fluid=Fluid(bulk_modulus=1.0e9), supply_pressure=SUPPLY, transducer_gain=TRANSDUCER)
 
