@@ -16,7 +16,7 @@ import numpy as np
 
 from workbench import __version__
 from workbench.analysis.closed_loop import LoopAnalysis
-from workbench.analysis.frequency import frequency_grid
+from workbench.analysis.frequency import sampled_response
 from workbench.analysis.references import Constant, Step
 from workbench.analysis.simulation import simulate
 from workbench.design import Design
@@ -51,10 +51,10 @@ def loop_summary(analysis: LoopAnalysis) -> dict:
 
 
 def _frequency_series(analysis: LoopAnalysis) -> tuple[np.ndarray, np.ndarray]:
-    loop = analysis.loop.open_loop
-    grid = frequency_grid(loop)
-    grid = grid[::max(1, grid.size // 400)]
-    return grid, np.asarray(control.frequency_response(loop, grid).complex).ravel()
+    """The open loop on the analysis grid, thinned to about 400 points for the figures."""
+    grid, response = sampled_response(analysis.loop.open_loop)
+    step = max(1, grid.size // 400)
+    return grid[::step], response[::step]
 
 
 def series(design: Design, scenarios: tuple[Scenario, ...], analyses: list[LoopAnalysis], controller) -> dict:

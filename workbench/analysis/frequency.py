@@ -97,13 +97,22 @@ def refined_roots(function, grid: np.ndarray, values: np.ndarray) -> list[float]
     return sorted(roots)
 
 
+@functools.lru_cache(maxsize=64)  # keyed by the system object: margins and proxies ask for the same loop
+def sampled_response(loop: control.StateSpace) -> tuple[np.ndarray, np.ndarray]:
+    """(ω, L(jω)) on :func:`frequency_grid`, evaluated once per system."""
+    grid = frequency_grid(loop)
+    response = evaluate(loop, grid)
+    grid.flags.writeable = response.flags.writeable = False  # shared by every caller of the cache
+    return grid, response
+
+
 def real_axis_crossings(loop: control.StateSpace) -> list[float]:
     """Every frequency where Im L(jω) = 0 (either side of the origin), rad/s."""
-    grid = frequency_grid(loop)
-    return refined_roots(lambda w: evaluate(loop, w)[0].imag, grid, evaluate(loop, grid).imag)
+    grid, response = sampled_response(loop)
+    return refined_roots(lambda w: evaluate(loop, w)[0].imag, grid, response.imag)
 
 
-@functools.lru_cache(maxsize=64)  # keyed by the system object: margins and proxies ask for the same loop
+@functools.lru_cache(maxsize=64)
 def phase_crossovers(loop: control.StateSpace) -> tuple[GainMargin, ...]:
     """The margin at every phase crossover (∠L = −180° mod 360°)."""
     margins = []
@@ -117,9 +126,9 @@ def phase_crossovers(loop: control.StateSpace) -> tuple[GainMargin, ...]:
 @functools.lru_cache(maxsize=64)
 def gain_crossovers(loop: control.StateSpace) -> tuple[PhaseMargin, ...]:
     """The phase margin at every gain crossover |L| = 1."""
-    grid = frequency_grid(loop)
+    grid, response = sampled_response(loop)
     margins = []
-    for w in refined_roots(lambda w: math.log(abs(evaluate(loop, w)[0])), grid, np.log(np.abs(evaluate(loop, grid)))):
+    for w in refined_roots(lambda w: math.log(abs(evaluate(loop, w)[0])), grid, np.log(np.abs(response))):
         angle = math.degrees(np.angle(evaluate(loop, w)[0]))  # in (−180°, 180°]
         margins.append(PhaseMargin(180.0 - abs(angle), w))
     return tuple(margins)
@@ -139,8 +148,8 @@ def phase_margin(loop: control.StateSpace) -> PhaseMargin:
 
 def peak(system: control.StateSpace, function=abs) -> tuple[float, float]:
     """(max over ω of ``function(G(jω))``, ω) over the whole axis: dense grid, then a bounded refinement."""
-    grid = frequency_grid(system)
-    values = np.array([function(v) for v in evaluate(system, grid)])
+    grid, response = sampled_response(system)
+    values = np.array([function(v) for v in response])
     k = int(np.argmax(values))
     if 0 < k < grid.size - 1:
         result = minimize_scalar(lambda w: -function(evaluate(system, w)[0]), bounds=(grid[k - 1], grid[k + 1]),
