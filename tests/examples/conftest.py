@@ -15,3 +15,9 @@ def example(request):
 def rows(request):
     """The script's published-vs-computed rows, by quantity."""
     return {row["quantity"]: row for row in example_rows(request.module.EXAMPLE)}
+
+
+@pytest.fixture(scope="module")
+def failing(rows):
+    """The quantities of the rows that do not reproduce."""
+    return {quantity for quantity, row in rows.items() if not row["ok"]}

@@ -51,8 +51,7 @@ def test_at_least_eight_published_numbers_are_reproduced(rows):
     assert len(reproduced) >= 8, reproduced
 
 
-def test_every_row_is_ok_or_explains_why_not(rows):
-    failing = {quantity for quantity, row in rows.items() if not row["ok"]}
+def test_every_row_is_ok_or_explains_why_not(rows, failing):
     assert failing == NOT_OK
     for quantity in failing:
         assert rows[quantity]["note"] and "no explanation recorded" not in rows[quantity]["note"], quantity

@@ -37,9 +37,8 @@ def valve():
 
 
 # -- published (derived) numbers ------------------------------------------------------------------
-def test_rows_are_ok_except_the_printed_armature_stiffness(rows):
+def test_rows_are_ok_except_the_printed_armature_stiffness(rows, failing):
     assert len(rows) >= 15
-    failing = {name for name, row in rows.items() if not row["ok"]}
     assert failing == NOT_OK
     assert all(rows[name]["note"] for name in NOT_OK)
 

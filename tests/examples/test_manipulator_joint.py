@@ -86,8 +86,7 @@ def test_exact_jacobian_matches_finite_differences(example, joint, position):
 
 
 # -- the example's rows ------------------------------------------------------------------------------------
-def test_rows_hold_except_the_printed_classic_form(rows):
-    failing = {row["quantity"] for row in rows.values() if not row["ok"]}
+def test_rows_hold_except_the_printed_classic_form(rows, failing):
     assert failing == NOT_OK
     assert all(row["note"] for row in rows.values())
 
