@@ -79,12 +79,14 @@ class ClosedLoop:
         return self.broken_at("valve_input")
 
     def broken_at(self, at: str) -> control.StateSpace:
-        """``L(s)`` in the negative-feedback convention, broken at ``valve_input`` or ``position_feedback``."""
+        """``L(s)`` in the negative-feedback convention, broken at ``valve_input`` or ``position_feedback``.
+
+        ``valve_input`` is the series product −K_m·P_m of the measured channels (reference at zero);
+        ``position_feedback`` closes the other measured feedbacks around the plant first.
+        """
         if at == "valve_input":
-            controller = _renamed(self.controller, outputs=["current_command"])
-            loop = control.interconnect([self.plant, controller], inplist=["current"], outlist=["current_command"],
-                                        inputs=["current"], outputs=["current_command"], check_unused=False)
-            return siso(loop, "current_command", "current", sign=-1.0)
+            measured = [name for name in self.controller.input_labels if name != "reference"]
+            return -(self._controller_from(measured) * self._plant_to(measured))
         if at == "position_feedback":
             inputs = ["position_measured" if name == "position" else name for name in self.controller.input_labels]
             controller = _renamed(self.controller, inputs=inputs)
@@ -92,6 +94,19 @@ class ClosedLoop:
                                         inputs=["position_measured"], outputs=["position"], check_unused=False)
             return siso(loop, "position", "position_measured", sign=-1.0)
         raise ValueError(f"unknown loop-breaking point {at!r}; use 'valve_input' or 'position_feedback'")
+
+    def _plant_to(self, outputs: list[str]) -> control.StateSpace:
+        """The plant from the valve current to ``outputs``."""
+        rows = [list(self.plant.output_labels).index(name) for name in outputs]
+        column = [list(self.plant.input_labels).index("current")]
+        return control.ss(self.plant.A, self.plant.B[:, column], self.plant.C[rows, :],
+                          self.plant.D[rows, :][:, column], dt=self.plant.dt)
+
+    def _controller_from(self, inputs: list[str]) -> control.StateSpace:
+        """The controller from ``inputs`` to the current command."""
+        columns = [list(self.controller.input_labels).index(name) for name in inputs]
+        c = self.controller
+        return control.ss(c.A, c.B[:, columns], c.C, c.D[:, columns], dt=c.dt)
 
 
 def closed_loop(servo: ValveControlledServo, controller: Controller, point: OperatingPoint) -> ClosedLoop:

@@ -21,6 +21,7 @@ import numpy as np
 
 from workbench.specs.base import Proxy
 from workbench.tuning.problem import TuningProblem, TuningResult
+from workbench.tuning.nlp import NonlinearProgram, Solution
 from workbench.tuning.symbolic_loop import symbolic_loop
 
 #: spec kinds a compromise must not trade away: their elastic slacks cost this much more
@@ -32,15 +33,35 @@ IPOPT = {"print_level": 0, "max_iter": 300, "tol": 1e-9, "acceptable_tol": 1e-6,
 
 @dataclass
 class _Built:
-    """One NLP: the Opti stack and handles to read the solution."""
+    """One NLP and the indices of what to read from its solution (see :meth:`NonlinearProgram.readable`)."""
 
-    opti: ca.Opti
-    z: ca.MX
-    guesses: list
-    hard: list          # (name, expression) of hard proxy inequalities
-    slacks: list        # (name, slack, g, weight) of elastic hard constraints
-    objective_value: object
-    windows: list       # (variable, low, high) of proxy frequency variables
+    nlp: NonlinearProgram
+    cost: object
+    options: dict
+    z: int
+    hard: list          # (name, index) of hard proxy inequalities
+    slacks: list        # (name, slack index, g index, weight) of elastic hard constraints
+    objective_value: int
+    windows: list       # (index, low, high) of proxy frequency variables
+
+    def solve(self) -> Solution:
+        """One IPOPT run from the guesses given at build time."""
+        return self.nlp.solve(self.cost, self.options)
+
+
+class _Loops:
+    """The scenarios' symbolic loops over one parameter symbol, built once per :meth:`CasadiTuner.tune`.
+
+    The loop expressions do not depend on the parameter values (only the DC balancing does, and
+    any reference point serves), so every certificate-driven rebuild reuses them.
+    """
+
+    def __init__(self, problem: TuningProblem, start: np.ndarray):
+        self.symbol = ca.SX.sym("p", len(problem.controller.parameters))
+        design = replace(problem.controller, sample_time=None).with_values(
+            {p.name: float(v) for p, v in zip(problem.controller.parameters, start)})
+        self.loops = tuple(symbolic_loop(scenario.linear_plant(), design, self.symbol, start)
+                           for scenario in problem.scenarios)
 
 
 class CasadiTuner:
@@ -92,70 +113,69 @@ class CasadiTuner:
 
     # -- the NLP -----------------------------------------------------------------------------------
     def _build(self, problem: TuningProblem, start: np.ndarray, margin: float, elastic: bool,
-               evidences=None) -> _Built:
+               evidences=None, loops: _Loops | None = None) -> _Built:
         parameters, tunable, logs = self._scaling(problem)
         design = replace(problem.controller, sample_time=None).with_values(
             {p.name: float(v) for p, v in zip(parameters, start)})
-        opti = ca.Opti()
-        z = opti.variable(len(tunable))
-        guesses = [(z, self._to_z(start, parameters, tunable, logs))]
-        for j, (k, log) in enumerate(zip(tunable, logs)):
-            p = parameters[k]
-            opti.subject_to(opti.bounded(math.log(p.lower) if log else 0.0, z[j], math.log(p.upper) if log else 1.0))
-        p_sym = ca.SX.sym("p", len(parameters))
-        z_sym = ca.SX.sym("z", len(tunable))
-        values = ca.vertcat(*self._to_values(z_sym, parameters, tunable, logs))
+        nlp = NonlinearProgram()
+        lower = [math.log(parameters[k].lower) if log else 0.0 for k, log in zip(tunable, logs)]
+        upper = [math.log(parameters[k].upper) if log else 1.0 for k, log in zip(tunable, logs)]
+        z = nlp.variable(len(tunable), self._to_z(start, parameters, tunable, logs), lower, upper)
+        loops = loops or _Loops(problem, start)
+        p_sym = loops.symbol
+        values = ca.vertcat(*self._to_values(z, parameters, tunable, logs))
         hard, slacks, penalties, gains, windows = [], [], [], [], []
         evidences = evidences or tuple(scenario.evidence(design, simulate_step=False) for scenario in problem.scenarios)
-        for scenario, evidence in zip(problem.scenarios, evidences):
-            loop = symbolic_loop(scenario.linear_plant(), design, p_sym, start)
+        for scenario, evidence, loop in zip(problem.scenarios, evidences, loops.loops):
             for spec in problem.specs:
                 proxy = spec.proxy(loop, evidence) or Proxy()
                 extra = [v[0] for v in proxy.variables]
-                to_opti = ca.Function("proxy", [p_sym, ca.vertcat(*extra) if extra else ca.SX(0, 1)],
-                                      [ca.vertcat(*map(ca.vec, proxy.inequalities)) if proxy.inequalities
-                                       else ca.SX(0, 1),
-                                       ca.vertcat(*map(ca.vec, proxy.equalities)) if proxy.equalities else ca.SX(0, 1)])
-                variables = opti.variable(len(extra)) if extra else ca.MX(0, 1)
-                for k, (_, initial, low, high) in enumerate(proxy.variables):
-                    opti.subject_to(opti.bounded(low, variables[k], high))
-                    guesses.append((variables[k], initial))
-                    windows.append((variables[k], low, high))
-                p_of_z = ca.Function("values", [z_sym], [values])(z)
-                inequalities, equalities = to_opti(p_of_z, variables)
-                if equalities.shape[0]:
-                    opti.subject_to(equalities == 0)
+                variables = [self._proxy_variable(nlp, initial, low, high) for _, initial, low, high in proxy.variables]
+                windows.extend((nlp.readable(v), low, high) for v, (_, _, low, high) in zip(variables, proxy.variables))
+                substituted = ca.substitute([ca.vertcat(*map(ca.vec, proxy.inequalities)) if proxy.inequalities
+                                             else ca.SX(0, 1),
+                                             ca.vertcat(*map(ca.vec, proxy.equalities)) if proxy.equalities
+                                             else ca.SX(0, 1)],
+                                            [p_sym, *extra], [values, *variables])
+                inequalities, equalities = substituted
+                nlp.constrain(equalities, 0.0, 0.0)
                 name = f"{spec.kind} @ {scenario.name}"
                 for k in range(inequalities.shape[0]):
                     g = inequalities[k]
                     if spec.hard and not elastic:
-                        opti.subject_to(g + margin <= 0)
-                        hard.append((name, g))
+                        nlp.constrain(g + margin, upper=0.0)
+                        hard.append((name, nlp.readable(g)))
                     else:
-                        slack = opti.variable()
-                        opti.subject_to(slack >= 0)
-                        opti.subject_to(g + (margin if spec.hard else 0.0) <= slack)
-                        guesses.append((slack, 1.0))
+                        slack = nlp.variable(1, 1.0, lower=0.0)
+                        nlp.constrain(g + (margin if spec.hard else 0.0) - slack, upper=0.0)
                         if spec.hard:
                             slacks.append((name, slack, g, SAFETY_WEIGHT if spec.kind in SAFETY else 1.0))
                         else:
-                            penalties.append((name, slack))
-            gains.append(self._objective_term(problem, loop, evidence, p_sym, z, z_sym, values))
-        objective = self._combine(problem, opti, z, gains, guesses)
-        cost = objective
+                            penalties.append(slack)
+            gains.append(self._objective_term(problem, loop, evidence, p_sym, values))
+        objective, scale = self._combine(problem, nlp, z, self._to_z(start, parameters, tunable, logs), gains)
+        cost = objective / scale
         if penalties:
-            cost = cost + self.soft_weight * ca.sum1(ca.vertcat(*[s for _, s in penalties]))
+            cost = cost + self.soft_weight * ca.sum1(ca.vertcat(*penalties))
         if slacks:
             cost = 1e-3 * cost + ca.sum1(ca.vertcat(*[weight * slack for _, slack, _, weight in slacks]))
-        opti.minimize(cost)
         # exact Hessians for the small margin problems; L-BFGS where the Parseval ISE (hundreds of
         # frequency points per scenario) makes second derivatives expensive
         hessian = "limited-memory" if problem.objective.kind == "tracking_error" else "exact"
-        opti.solver("ipopt", {"print_time": False}, {**IPOPT, "hessian_approximation": hessian})
-        return _Built(opti, z, guesses, hard, slacks, objective, windows)
+        slacks = [(name, nlp.readable(slack), nlp.readable(g), weight) for name, slack, g, weight in slacks]
+        return _Built(nlp, cost, {**IPOPT, "hessian_approximation": hessian}, nlp.readable(z), hard, slacks,
+                      nlp.readable(objective), windows)
 
     @staticmethod
-    def _objective_term(problem, loop, evidence, p_sym, z, z_sym, values):
+    def _proxy_variable(nlp: NonlinearProgram, initial: float, low: float, high: float):
+        """A proxy's extra variable (a crossover frequency, rad/s), optimised as log(ω/ω0) when its window
+        is positive, so that its steps are relative whatever the frequency."""
+        if low > 0 and initial > 0:
+            return initial * ca.exp(nlp.variable(1, 0.0, math.log(low / initial), math.log(high / initial)))
+        return nlp.variable(1, initial, low, high)
+
+    @staticmethod
+    def _objective_term(problem, loop, evidence, p_sym, values):
         kind = problem.objective.kind
         if kind == "loop_gain":
             crossover = evidence.analysis.phase_margin.frequency
@@ -168,31 +188,25 @@ class CasadiTuner:
             expression = loop.step_error_energy(np.logspace(math.log10(centre) - 3, math.log10(centre) + 3, 241))
         else:
             return None
-        value = ca.Function("term", [p_sym], [expression])
-        return value(ca.Function("values", [z_sym], [values])(z))
+        return ca.substitute(expression, p_sym, values)
 
     @staticmethod
-    def _combine(problem, opti, z, terms, guesses):
-        """The objective to minimise: −(worst K_v), the summed ISE, or the scaled distance to the lower bounds."""
+    def _combine(problem, nlp, z, start_z, terms):
+        """The objective to minimise: −(worst K_v), the summed ISE, or the scaled distance to the lower bounds.
+
+        Returns the objective and its magnitude at the start, by which the cost is divided so that
+        IPOPT's first steps in log-gain space stay of order one whatever the objective's units.
+        """
         if problem.objective.kind == "gains":
             tunable = [p for p in problem.controller.parameters if p.tunable]
-            return ca.sumsqr(z - ca.DM([math.log(p.lower) if p.lower > 0 else 0.0 for p in tunable]))
+            return ca.sumsqr(z - ca.DM([math.log(p.lower) if p.lower > 0 else 0.0 for p in tunable])), 1.0
+        at_start = [float(ca.Function("term", [z], [term])(start_z)) for term in terms]
         if problem.objective.kind == "loop_gain":
-            worst = opti.variable()
+            worst = nlp.variable(1, min(at_start))
             for term in terms:
-                opti.subject_to(worst <= term)
-            guesses.append((worst, 0.0))
-            return -worst
-        return ca.sum1(ca.vertcat(*terms))
-
-    def _solve(self, built: _Built, start_guesses=None):
-        for variable, value in start_guesses or built.guesses:
-            built.opti.set_initial(variable, value)
-        try:
-            solution = built.opti.solve()
-            return solution, True
-        except RuntimeError:
-            return built.opti.debug, False
+                nlp.constrain(worst - term, upper=0.0)
+            return -worst, max(abs(min(at_start)), 1e-12)
+        return ca.sum1(ca.vertcat(*terms)), max(sum(at_start), 1e-12)
 
     # -- the driver ---------------------------------------------------------------------------------
     def tune(self, problem: TuningProblem) -> TuningResult:
@@ -204,13 +218,14 @@ class CasadiTuner:
         best, iterations, retries = None, 0, 0
         for initial in starts:
             values, margin, previous, evidences = initial, self.initial_margin, math.inf, None
+            loops = _Loops(problem, initial)
             for _ in range(self.max_retries + 1):
-                built = self._build(problem, values, margin, elastic=False, evidences=evidences)
+                built = self._build(problem, values, margin, elastic=False, evidences=evidences, loops=loops)
                 evidences = None
-                solution, solved = self._solve(built)
-                iterations += int(built.opti.stats().get("iter_count", 0))
+                solution = built.solve()
+                iterations += solution.iterations
                 values = self._solution_values(solution, built, parameters, tunable, logs)
-                if not solved:
+                if not solution.success:
                     # a crossover the proxies pinned may have vanished: rebuild at the last iterate
                     retries += 1
                     continue
@@ -219,7 +234,7 @@ class CasadiTuner:
                 verdicts = problem.certify(controller, certificate)
                 if not controller.sampled and not problem.needs_simulation:
                     evidences = certificate  # the next build starts from this very design
-                candidate = (all(v.passed for v in verdicts if v.hard), float(solution.value(built.objective_value)),
+                candidate = (all(v.passed for v in verdicts if v.hard), solution.scalar(built.objective_value),
                              values, verdicts, self._active(built, solution))
                 if best is None or self._better(candidate, best, problem):
                     best = candidate
@@ -240,7 +255,7 @@ class CasadiTuner:
             objective=self._reported_objective(problem, objective), active_constraints=active, retries=retries)
 
     def _solution_values(self, solution, built, parameters, tunable, logs) -> np.ndarray:
-        z = np.atleast_1d(np.asarray(solution.value(built.z), dtype=float))
+        z = solution.value(built.z)
         return np.array([float(v) for v in self._to_values(z, parameters, tunable, logs)])
 
     @staticmethod
@@ -257,7 +272,7 @@ class CasadiTuner:
     def _at_window_edge(built: _Built, solution) -> bool:
         """True if a crossover-frequency variable ended on its window bound: re-centre and solve again."""
         for variable, low, high in built.windows:
-            value = float(solution.value(variable))
+            value = solution.scalar(variable)
             if value <= low * (1 + 1e-6) or value >= high * (1 - 1e-6):
                 return True
         return False
@@ -266,7 +281,7 @@ class CasadiTuner:
     def _active(built: _Built, solution) -> tuple[str, ...]:
         names = []
         for name, g in built.hard:
-            if float(solution.value(g)) > -1e-6 - 0.05 and name not in names:
+            if solution.scalar(g) > -1e-6 - 0.05 and name not in names:
                 names.append(name)
         return tuple(names)
 
@@ -288,14 +303,14 @@ class CasadiTuner:
         parameters, tunable, logs = self._scaling(problem)
         values = best[2] if best is not None else start
         built = self._build(problem, values, 0.0, elastic=True)
-        solution, _ = self._solve(built)
-        iterations += int(built.opti.stats().get("iter_count", 0))
+        solution = built.solve()
+        iterations += solution.iterations
         values = self._solution_values(solution, built, parameters, tunable, logs)
         controller = problem.controller.with_values(dict(zip([p.name for p in parameters], values)))
         verdicts = problem.certify(controller)
         violated = sorted({f"{v.kind} @ {v.scenario}" for v in verdicts if v.hard and not v.passed})
         binding = sorted({name for name, slack, g, _ in built.slacks
-                          if float(solution.value(g)) >= float(solution.value(slack)) - 1e-6} - set(violated))
+                          if solution.scalar(g) >= solution.scalar(slack) - 1e-6} - set(violated))
         conflicting = tuple(violated + binding)
         message = ("infeasible: the hard specs cannot all be met; the best compromise keeps the stability margins "
                    f"and violates {', '.join(violated) or 'none (certificate)'}"
@@ -303,5 +318,5 @@ class CasadiTuner:
         return TuningResult(
             success=False, message=message, values=dict(zip([p.name for p in parameters], map(float, values))),
             verdicts=verdicts, iterations=iterations, wall_time_s=time.perf_counter() - clock,
-            objective=self._reported_objective(problem, float(solution.value(built.objective_value))),
+            objective=self._reported_objective(problem, solution.scalar(built.objective_value)),
             conflicting=conflicting, retries=retries)

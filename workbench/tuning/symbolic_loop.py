@@ -42,15 +42,25 @@ def _balanced(a, b, c, d, at: ca.Function):
     return left @ a @ right, left @ b, c @ right, d
 
 
-#: eigen-decompositions of plant channels, per plant object (plants are reused across tuner retries)
+#: SISO channels and their modal responses, per plant object (plants are reused across tuner retries)
+_CHANNELS: weakref.WeakKeyDictionary = weakref.WeakKeyDictionary()
 _MODES: weakref.WeakKeyDictionary = weakref.WeakKeyDictionary()
 
 
-def _modes(plant: control.StateSpace, output: str, input: str):
-    """(poles, residues, D) of one channel, or ``None`` when its eigenvectors are ill-conditioned."""
+def _channel(plant: control.StateSpace, output: str, input: str) -> control.StateSpace:
+    """The SISO channel ``output ← input`` of ``plant``, built once."""
+    cache = _CHANNELS.setdefault(plant, {})
+    if (output, input) not in cache:
+        cache[(output, input)] = siso(plant, output, input)
+    return cache[(output, input)]
+
+
+def _modes(plant: control.StateSpace, output: str, input: str) -> ca.Function | None:
+    """``ω ↦ (Re, Im)`` of one channel from its eigen-decomposition, ``Σ r_k/(jω − λ_k) + D`` (cheap to
+    differentiate), as a CasADi Function; ``None`` when the eigenvectors are ill-conditioned."""
     cache = _MODES.setdefault(plant, {})
     if (output, input) not in cache:
-        channel = siso(plant, output, input)
+        channel = _channel(plant, output, input)
         a = np.asarray(channel.A, dtype=float)
         b, c = np.asarray(channel.B, dtype=float), np.asarray(channel.C, dtype=float)
         eigenvalues, vectors = np.linalg.eig(a)
@@ -58,28 +68,29 @@ def _modes(plant: control.StateSpace, output: str, input: str):
             cache[(output, input)] = None
         else:
             residues = (c @ vectors).ravel() * np.linalg.solve(vectors, b).ravel()
-            cache[(output, input)] = (eigenvalues, residues, float(np.asarray(channel.D)[0, 0]))
+            # residue/(jω − pole), pole = σ + jν: multiply by the conjugate of (−σ + j(ω − ν)); vectorised over poles
+            omega = ca.SX.sym("omega")
+            sigma, nu = ca.DM(eigenvalues.real), ca.DM(eigenvalues.imag)
+            r_re, r_im = ca.DM(residues.real), ca.DM(residues.imag)
+            offset = omega - nu
+            denominator = sigma**2 + offset**2
+            real = float(np.asarray(channel.D)[0, 0]) + ca.sum1((-r_re * sigma + r_im * offset) / denominator)
+            imag = ca.sum1((-r_im * sigma - r_re * offset) / denominator)
+            cache[(output, input)] = ca.Function("modal_response", [omega], [real, imag])
     return cache[(output, input)]
 
 
 def _modal_response(plant: control.StateSpace, output: str, input: str, omega):
-    """(Re, Im) of a numeric plant channel at a symbolic ω: ``Σ r_k/(jω − λ_k) + D`` from the eigen-decomposition
-    (cheap to differentiate); a balanced symbolic solve if the eigenvectors are ill-conditioned."""
+    """(Re, Im) of a numeric plant channel at a symbolic ω: the modal form of :func:`_modes`, or a balanced
+    symbolic solve if the eigenvectors are ill-conditioned."""
     modes = _modes(plant, output, input)
     if modes is None:
-        channel = siso(plant, output, input)
+        channel = _channel(plant, output, input)
         a, b, c = (np.asarray(m, dtype=float) for m in (channel.A, channel.B, channel.C))
         _, (scaling, _) = matrix_balance(a, permute=False, separate=True)
         return response(ca.DM(a * scaling[None, :] / scaling[:, None]), ca.DM(b / scaling[:, None]),
                         ca.DM(c * scaling[None, :]), ca.DM(np.asarray(channel.D, dtype=float)), omega)
-    eigenvalues, residues, d = modes
-    # residue/(jω − pole), pole = σ + jν: multiply by the conjugate of (−σ + j(ω − ν)); vectorised over poles
-    sigma, nu = ca.DM(eigenvalues.real), ca.DM(eigenvalues.imag)
-    r_re, r_im = ca.DM(residues.real), ca.DM(residues.imag)
-    offset = omega - nu
-    denominator = sigma**2 + offset**2
-    real = d + ca.sum1((-r_re * sigma + r_im * offset) / denominator)
-    imag = ca.sum1((-r_im * sigma - r_re * offset) / denominator)
+    real, imag = modes(omega)
     return real, imag
 
 
@@ -115,7 +126,7 @@ class SymbolicLoop:
         balanced symbolic solve for a symbolic scalar ω."""
         if isinstance(omega, (ca.SX, ca.MX)):
             return _modal_response(self.plant, output, input, omega)
-        channel = siso(self.plant, output, input)
+        channel = _channel(self.plant, output, input)
         values = evaluate(channel, np.atleast_1d(omega))
         return ca.DM(values.real).T, ca.DM(values.imag).T
 
