@@ -4,7 +4,7 @@ Run ``python benchmarks/tuner_vs_derivative_free.py``. The baseline is what a us
 with scipy and python-control: Nelder–Mead in log-parameter space on the same objective with a
 quadratic penalty on the hard specs, margins from ``control.stability_margins``. Both results are
 then certified by the same exact analysis; a design counts only if every hard spec is certified
-met. Problems:
+met. Each tool is timed after one untimed warm-up run (median of the repeats). Problems:
 
 (a) P gain + acceleration feedback on the Appendix-1 servo with a first-order valve
     (ωv = 200 rad/s): Am ≥ 6 dB, φm ≥ 45° hard, maximise Kv;
@@ -114,23 +114,31 @@ def objective_of(problem: TuningProblem, controller) -> float:
     return min(values) if problem.objective.kind == "loop_gain" else sum(values)
 
 
-def run(name: str, problem: TuningProblem) -> None:
-    start = time.perf_counter()
-    result = CasadiTuner().tune(problem)
-    ours = time.perf_counter() - start
+def timed(function, repeats: int):
+    """The result of ``function()`` and its median wall time over ``repeats`` calls after one untimed warm-up
+    (plugin loading, caches), s."""
+    result = function()
+    times = []
+    for _ in range(repeats):
+        start = time.perf_counter()
+        result = function()
+        times.append(time.perf_counter() - start)
+    return result, float(np.median(times))
+
+
+def run(name: str, problem: TuningProblem, repeats: int) -> None:
+    result, ours = timed(lambda: CasadiTuner().tune(problem), repeats)
     ours_controller = problem.controller.with_values(result.values)
-    start = time.perf_counter()
-    theirs_controller, evaluations = baseline(problem)
-    theirs = time.perf_counter() - start
+    (theirs_controller, evaluations), theirs = timed(lambda: baseline(problem), repeats)
     feasible = {label: all(v.passed for v in problem.certify(c) if v.hard)
                 for label, c in (("casadi", ours_controller), ("nelder-mead", theirs_controller))}
     better = "max" if problem.objective.kind == "loop_gain" else "min"
-    print(f"({name}) objective ({better}): CasADi {objective_of(problem, ours_controller):.5g} in {ours:.2f} s "
+    print(f"({name}) objective ({better}): CasADi {objective_of(problem, ours_controller):.5g} in {ours:.3f} s "
           f"(certified feasible: {feasible['casadi']}); Nelder-Mead {objective_of(problem, theirs_controller):.5g} "
-          f"in {theirs:.2f} s, {evaluations} evaluations (certified feasible: {feasible['nelder-mead']}); "
-          f"speed ratio {theirs / ours:.1f}x")
+          f"in {theirs:.3f} s, {evaluations} evaluations (certified feasible: {feasible['nelder-mead']}); "
+          f"speed ratio {theirs / ours:.1f}x (median of {repeats} after a warm-up)")
 
 
 if __name__ == "__main__":
-    run("a", problem_a())
-    run("b", problem_b())
+    run("a", problem_a(), repeats=5)
+    run("b", problem_b(), repeats=1)

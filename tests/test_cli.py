@@ -96,11 +96,22 @@ def test_size_prints_the_derivation(capsys):
     assert "A_p" in out and "K_sa" in out and "App. 1" in out
 
 
-def test_reproduce_all_json_rows(capsys):
-    assert main(["reproduce", "--all", "--json", "--quiet"]) == 0
+def test_reproduce_all_json_rows_and_reports(capsys, tmp_path):
+    """Every reproduction prints its rows and writes its report (design files and example scripts alike)."""
+    assert main(["reproduce", "--all", "--json", "--quiet", "-o", str(tmp_path)]) == 0
     rows = json.loads(capsys.readouterr().out)
-    assert {"rydberg_appendix1", "rydberg_appendix1_pressure_feedback"} <= set(rows)
+    assert {"rydberg_appendix1", "rydberg_appendix1_pressure_feedback", "rydberg_4_1_1"} <= set(rows)
     assert all(row["ok"] or row["note"] for table in rows.values() for row in table)
+    assert sum(len(table) for table in rows.values()) >= 40
+    for name in rows:
+        page = (tmp_path / name / "index.html").read_text()
+        assert "Published vs computed" in page and (tmp_path / name / "results.json").is_file()
+
+
+def test_reproduce_without_reports_writes_nothing(capsys, tmp_path):
+    assert main(["reproduce", "rydberg_4_1_1", "--no-report", "-o", str(tmp_path), "--quiet"]) == 0
+    assert "k = 0.05: K_h,min" in capsys.readouterr().out
+    assert not list(tmp_path.iterdir())
 
 
 def test_report_re_renders_from_results(appendix_run, tmp_path):

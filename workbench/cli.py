@@ -87,18 +87,24 @@ def _results_summary(results: dict) -> str:
     return "\n".join(lines)
 
 
+def _write_design_report(results: dict, directory: Path, terminal: Terminal) -> None:
+    """``results.json`` and ``index.html`` of a design run; the page is rendered before anything is written."""
+    from workbench.files import write_atomic
+    from workbench.report import render_html
+    page = render_html(results)
+    write_atomic(directory / "results.json", json.dumps(results, indent=1, ensure_ascii=False))
+    write_atomic(directory / "index.html", page)
+    terminal.progress(f"wrote {directory / 'index.html'} and {directory / 'results.json'}")
+
+
 def command_run(arguments, terminal: Terminal, tune: bool) -> int:
     from workbench.design import load_design
-    from workbench.report import write_report
-    from workbench.files import write_atomic
     from workbench.serialization import finite_json
     from workbench.run import run_design
     design = load_design(arguments.design)
     results = finite_json(run_design(design, tune=tune, progress=terminal.progress))
     directory = Path(arguments.output) if arguments.output else Path("reports") / design.name
-    write_atomic(directory / "results.json", json.dumps(results, indent=1, ensure_ascii=False))
-    write_report(results, directory)
-    terminal.progress(f"wrote {directory / 'index.html'} and {directory / 'results.json'}")
+    _write_design_report(results, directory, terminal)
     terminal.out(json.dumps(results, indent=1, ensure_ascii=False) if arguments.json else _results_summary(results))
     return 0 if results["passed"] else 1
 
@@ -131,15 +137,23 @@ def _reproductions() -> dict[str, Path]:
     return found
 
 
-def _rows(path: Path, terminal: Terminal) -> list[dict]:
+def _reproduce(path: Path, directory: Path | None, terminal: Terminal) -> list[dict]:
+    """The rows of one reproduction; with ``directory``, its report is written there too."""
     from workbench.design import load_design
-    from workbench.reproduction import example_rows
+    from workbench.reproduction import run_example
+    from workbench.report import write_example_report
     from workbench.serialization import finite_json
     from workbench.run import run_design
     if path.suffix == ".py":
-        return example_rows(path)
+        report = run_example(path)
+        if directory is not None:
+            terminal.progress(f"wrote {write_example_report(report, directory)}")
+        return report.to_json()["rows"]
     design = load_design(path)
-    return finite_json(run_design(design, tune=design.tuner.enabled, progress=terminal.progress))["reproduction"]
+    results = finite_json(run_design(design, tune=design.tuner.enabled, progress=terminal.progress))
+    if directory is not None:
+        _write_design_report(results, directory, terminal)
+    return results["reproduction"]
 
 
 def command_reproduce(arguments, terminal: Terminal) -> int:
@@ -149,10 +163,11 @@ def command_reproduce(arguments, terminal: Terminal) -> int:
     unknown = [name for name in names if name not in available]
     if unknown:
         raise DesignFileError(f"no reproduction called {unknown[0]!r}; available: {sorted(available)}")
+    folder = None if arguments.no_report else Path(arguments.output or Path("reports") / "reproductions")
     rows = {}
     for name in names:
         terminal.progress(f"reproducing {name}")
-        rows[name] = _rows(available[name], terminal)
+        rows[name] = _reproduce(available[name], None if folder is None else folder / name, terminal)
     if arguments.json:
         terminal.out(json.dumps(finite_json(rows), indent=1, ensure_ascii=False))
     else:
@@ -216,6 +231,8 @@ def build_parser() -> argparse.ArgumentParser:
     reproduce.add_argument("names", nargs="*", help="design or example names (default: all)")
     reproduce.add_argument("--all", action="store_true")
     reproduce.add_argument("--json", action="store_true")
+    reproduce.add_argument("-o", "--output", help="report folder (default reports/reproductions/; one sub-folder each)")
+    reproduce.add_argument("--no-report", action="store_true", help="print the rows only, write no reports")
     reproduce.add_argument("--quiet", action="store_true")
     reproduce.set_defaults(run=command_reproduce)
     report = commands.add_parser("report", help="re-render index.html from a results.json")

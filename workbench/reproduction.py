@@ -2,7 +2,9 @@
 
 from __future__ import annotations
 
+import hashlib
 import importlib.util
+import inspect
 import sys
 from dataclasses import dataclass
 from pathlib import Path
@@ -61,3 +63,17 @@ def load_example(path: Path):
 def example_rows(path: Path) -> list[dict]:
     """Run an example script's ``comparisons()`` and return its rows."""
     return [comparison.row() for comparison in load_example(path).comparisons()]
+
+
+def run_example(path: Path):
+    """Run an example script: its rows, its ``figures()`` (if it has them) and its docstring, as an ExampleReport."""
+    from workbench.report.example_report import ExampleReport
+    from workbench.results import provenance
+    path = Path(path)
+    module = load_example(path)
+    paragraphs = [" ".join(block.split()) for block in (inspect.getdoc(module) or path.stem).split("\n\n")]
+    figures = tuple(module.figures()) if hasattr(module, "figures") else ()
+    return ExampleReport(
+        name=path.stem, title=paragraphs[0], description=tuple(paragraphs[1:]), file=str(path),
+        rows=tuple(comparison.row() for comparison in module.comparisons()), figures=figures,
+        provenance=provenance(hashlib.sha256(path.read_bytes()).hexdigest()))

@@ -147,13 +147,14 @@ def build_results(design: Design, controller, verdicts: tuple[Verdict, ...], sce
                                                          "pass_rate": monte_carlo.pass_rate},
         "series": series(design, scenarios, analyses, controller),
         "log": list(log),
-        "provenance": provenance(design),
+        "provenance": provenance(design.sha256),
     }
     results["reproduction"] = reproduction(results, design)
     return results
 
 
-def provenance(design: Design) -> dict:
+def provenance(source_sha256: str) -> dict:
+    """Versions of workbench, Python and the core dependencies, the SHA-256 of the source file and the UTC time."""
     versions = {}
     for name in DEPENDENCIES:
         try:
@@ -161,5 +162,5 @@ def provenance(design: Design) -> dict:
         except importlib.metadata.PackageNotFoundError:
             versions[name] = None
     return {"workbench": __version__, "python": platform.python_version(), "dependencies": versions,
-            "design_sha256": design.sha256,
+            "design_sha256": source_sha256,
             "created": datetime.datetime.now(datetime.timezone.utc).isoformat(timespec="seconds")}

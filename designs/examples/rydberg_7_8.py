@@ -14,6 +14,7 @@ at hydraulic null (the book linearises about null, §0.3; the weight only sizes 
 
 from __future__ import annotations
 
+import functools
 import math
 
 import control
@@ -78,25 +79,38 @@ def measured(servo: LeverServo, position: float) -> dict[str, float]:
             "K_qi": c.K_qi, "gear": float(servo.lever.gear_ratio(position))}
 
 
-def velocity_overshoot(servo: LeverServo, position: float) -> float:
-    """Overshoot of the piston velocity after a valve-current step, linear model (the Gh(s) response, Fig 7-25)."""
+def velocity_step(servo: LeverServo, position: float, times: np.ndarray) -> np.ndarray:
+    """Piston velocity after a unit valve-current step, linear model (the Gh(s) response, Fig 7-25), m/s per A."""
     plant = servo.linearize(servo.operating_point(position=position))
     velocity = plant[plant.output_labels.index("velocity"), plant.input_labels.index("current")]
-    _, y = control.step_response(velocity, np.linspace(0.0, 5.0, 50001))
+    return control.step_response(velocity, times).outputs
+
+
+def velocity_overshoot(servo: LeverServo, position: float) -> float:
+    """Overshoot of the piston velocity after a valve-current step, linear model."""
+    y = velocity_step(servo, position, np.linspace(0.0, 5.0, 50001))
     return float(y.max() / y[-1] - 1.0)
 
 
-def simulated_velocity_overshoot(servo: LeverServo, position: float) -> float:
-    """The same on the nonlinear model: a position step under a slow P loop (Kv = SLOW_KV ≪ δh·ωh).
+@functools.lru_cache(maxsize=None)
+def simulated_velocity_step(max_load_pressure: float) -> tuple[np.ndarray, np.ndarray]:
+    """Time (s) and normalised piston velocity of the pLmax design on the nonlinear model.
 
-    The slow loop commands a current step ``Kp·STEP`` that decays as exp(−Kv·t); the velocity
-    divided by that envelope is the cylinder-load step response.
+    A position step under a slow P loop (Kv = SLOW_KV ≪ δh·ωh) commands a current step
+    ``Kp·STEP`` that decays as exp(−Kv·t); the velocity divided by that envelope is the
+    cylinder-load step response.
     """
+    servo, position = designed_for(max_load_pressure)
     c = servo.characteristics(servo.operating_point(position=position))
     controller = ServoController(pid=PID(kp=SLOW_KV * servo.actuator.piston_area / c.K_qi))  # A/m
     response = simulate(servo, controller, Step(amplitude=STEP, initial=position - STEP), 1.5, output_interval=2e-4)
     envelope = SLOW_KV * STEP * np.exp(-SLOW_KV * response.time)
-    return float((response.output("velocity") / envelope).max() - 1.0)
+    return response.time, response.output("velocity") / envelope
+
+
+def simulated_velocity_overshoot(max_load_pressure: float) -> float:
+    """Overshoot of :func:`simulated_velocity_step`."""
+    return float(simulated_velocity_step(max_load_pressure)[1].max() - 1.0)
 
 
 def amplitude_margin(servo: LeverServo, position: float, loop_gain: float) -> float:
@@ -203,7 +217,7 @@ def comparisons() -> list[Comparison]:
     ]
     # Fig 7-25: 'less oscillations when the max load pressure is increased'
     linear = [velocity_overshoot(*designs[p]) for p in PRESSURES]
-    simulated = [simulated_velocity_overshoot(*designs[p]) for p in PRESSURES]
+    simulated = [simulated_velocity_overshoot(p) for p in PRESSURES]
     for p, lin, sim in zip(PRESSURES, linear, simulated):
         delta = values[p]["delta_h"]
         second_order = math.exp(-math.pi * delta / math.sqrt(1 - delta**2))
@@ -222,6 +236,30 @@ def comparisons() -> list[Comparison]:
                                      series[0] > series[1] > series[2],
                                      note="§2.3.10 b text; overshoots " + ", ".join(f"{v:.4f}" for v in series)))
     return rows
+
+
+def figures() -> list:
+    """Fig 7-24: ωh, δh and δh·ωh of the pLmax design against pLmax (model and §2.3.10 b closed forms);
+    Fig 7-25: the cylinder-load velocity step responses for 100, 200 and 300 bar (linear and nonlinear)."""
+    from workbench.report.figures import Curve, Panel, panels_figure
+    sweep = np.linspace(50e5, 350e5, 31)
+    model = [measured(*designed_for(p)) for p in sweep]
+    book = [closed_forms(p) for p in sweep]
+    bar = sweep / 1e5
+    panels = [Panel(label, [Curve("model (exact linearization)", bar, [m[key] for m in model]),
+                            Curve("closed form §2.3.10 b", bar, [b[key] for b in book], "--")])
+              for label, key in (("ωh [rad/s]", "omega_h"), ("δh", "delta_h"), ("δh·ωh [1/s]", "product"))]
+    scaling = panels_figure(panels, "maximum load pressure pLmax [bar]")
+    times = np.linspace(0.0, 1.5, 3001)
+    curves = []
+    for p in PRESSURES:
+        linear = velocity_step(*designed_for(p), times)
+        curves.append(Curve(f"{p / 1e5:g} bar, linear", times, linear / linear[-1]))
+        time, velocity = simulated_velocity_step(p)
+        curves.append(Curve(f"{p / 1e5:g} bar, nonlinear simulation", time, velocity, ":"))
+    steps = panels_figure([Panel("piston velocity / final value", curves)], "time [s]")
+    return [("Fig 7-24: ωh, δh and δh·ωh of the cylinder designed for pLmax, against pLmax", scaling),
+            ("Fig 7-25: velocity step responses of the cylinder load for pLmax = 100, 200 and 300 bar", steps)]
 
 
 if __name__ == "__main__":

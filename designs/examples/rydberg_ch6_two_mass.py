@@ -23,12 +23,15 @@ from __future__ import annotations
 
 import math
 
-from workbench.analysis import connect
+import numpy as np
+
+from workbench.analysis import connect, evaluate
 from workbench.controllers import PID, ServoController
 from workbench.plants import FourWayValve, Fluid, MassLoad, RotaryActuator, SymmetricCylinder
 from workbench.plants.compliant_servo import (
     CompliantServo, FlexibleCoupling, FlexibleMounting, SeriesSprings, load_feedback, oscillatory,
 )
+from workbench.analysis.closed_loop import siso
 from workbench.reproduction import Comparison
 
 SCALE = 1e4                       # kg and N/m per caption unit (rad/s unchanged)
@@ -191,6 +194,42 @@ def series_spring_rows() -> list[Comparison]:
 def comparisons() -> list[Comparison]:
     rows = [row for figure in FIGURES for row in figure_rows(*figure)]
     return rows + exact_mode_rows() + structure_gain_rows() + motor_rows() + series_spring_rows()
+
+
+def _channel_response(servo: CompliantServo, output: str, omega: np.ndarray) -> np.ndarray:
+    """``output``/current of the linearization at mid-stroke at ``omega`` (rad/s)."""
+    point = servo.operating_point(position=STROKE / 2 if isinstance(servo.actuator, SymmetricCylinder) else 0.0)
+    return evaluate(siso(servo.linearize(point), output, "current"), omega)
+
+
+def figures() -> list:
+    """Bode diagrams of piston position and load pressure per valve current for the solid and dashed parameter
+    sets of Figs 6-9, 6-10 and 6-14 to 6-16: the load resonances (peaks) and anti-resonances ωa (position dips)
+    and ω1 (pressure dips); and the §4.5.1 loops with piston or load feedback."""
+    from workbench.report.figures import frequency_response_figure
+    omega = np.logspace(-0.3, 2.2, 1500)  # rad/s: the captions' frequencies lie between 2 and 40
+    result = []
+    for figure in ("Fig 6-9", "Fig 6-10", "Fig 6-14", "Fig 6-15", "Fig 6-16"):
+        sets = [row for row in FIGURES if figure in row[0] and "reading B" not in row[0]]
+        responses = []
+        for label, kind, m1, m2, stiffness, spring, _ in sets:
+            servo = caption_servo(kind, m1, m2, stiffness, spring)
+            short = label.split(" ", 3)[-1].replace(", reading A", "")
+            responses.append((f"{short}: Xp/i", omega, _channel_response(servo, "position", omega)))
+            responses.append((f"{short}: pL/i (scaled 1e-10)", omega,
+                              1e-10 * _channel_response(servo, "load_pressure", omega)))
+        kinds = "flexible mounting (6-19)–(6-21)" if sets[0][1] == "mounting" else "flexible coupling (6-13)–(6-17)"
+        result.append((f"{figure}, {kinds}: Bode diagrams of the solid and dashed parameter sets, showing the load "
+                       "resonance and anti-resonance", frequency_response_figure(responses, "magnitude per current [dB]")))
+    servo = series_spring_servo()
+    plant = servo.linearize(servo.operating_point(position=E1_VOLUME / E1_AREA / 2))
+    controller = ServoController(pid=PID(kp=0.1 * 25.0))
+    high = np.logspace(1, 3.5, 1500)
+    loops = [("Xp fed back", high, evaluate(connect(plant, controller).open_loop, high)),
+             ("XL fed back", high, evaluate(connect(load_feedback(plant), controller).open_loop, high))]
+    result.append(("§4.5.1 springs at the connectors: open loops with piston or load feedback (ωL an "
+                   "anti-resonance only with Xp fed back)", frequency_response_figure(loops, "|L(jω)| [dB]")))
+    return result
 
 
 if __name__ == "__main__":

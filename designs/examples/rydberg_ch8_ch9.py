@@ -6,6 +6,7 @@ servos; rows whose reference is the digest's own derivation ([D], not printed in
 
 from __future__ import annotations
 
+import functools
 import math
 from pathlib import Path
 
@@ -13,6 +14,8 @@ import numpy as np
 
 from workbench.analysis import analyse_loop, analyse_position_loop, evaluate
 from workbench.analysis.describing_functions import Saturation, Threshold
+from workbench.analysis.references import Sine, Step
+from workbench.analysis.simulation import simulate
 from workbench.controllers import PID, ServoController, VelocityFeedForward
 from workbench.reproduction import Comparison, load_example
 from workbench.tuning import critical_gain, takahashi
@@ -80,6 +83,52 @@ def comparisons() -> list[Comparison]:
                    note="digest's derivation: the rules are aggressive for a lightly damped loop"),
     ]
     return rows
+
+
+SINE_AMPLITUDE, SINE_FREQUENCY, SINE_CENTRE = 0.01, 2 * math.pi, 0.2  # m, rad/s (1 Hz), m: not given in §9.2
+
+
+@functools.lru_cache(maxsize=None)
+def sine_responses() -> dict:
+    """Nonlinear §7.1 servo following a 1 Hz sine command, without and with Gff = s/Kv (ωf = 1000 rad/s)."""
+    section = _section_7_1()
+    servo = section.servo()
+    kp = section.AMPLIFIER * section.TRANSDUCER
+    controllers = {"without feed-forward": ServoController(pid=PID(kp=kp)),
+                   "with feed-forward Gff = s/Kv": ServoController(pid=PID(kp=kp), feedforward=(
+                       VelocityFeedForward.from_loop_gain(kp, 20.0, 1000.0),))}
+    command = Sine(amplitude=SINE_AMPLITUDE, frequency=SINE_FREQUENCY, offset=SINE_CENTRE)
+    return {label: simulate(servo, controller, command, 3.0, output_interval=1e-3)
+            for label, controller in controllers.items()}
+
+
+def figures() -> list:
+    """Figs 9-3 and 9-4 (feed-forward on a sine command) and the step response of the Takahashi PID."""
+    from workbench.report.figures import Curve, Panel, panels_figure
+    responses = sine_responses()
+    first = next(iter(responses.values()))
+    time_curves = [Curve("command X", first.time, 1e3 * (first.reference - SINE_CENTRE), ":")]
+    time_curves += [Curve(f"output Y, {label}", r.time, 1e3 * (r.output("position") - SINE_CENTRE))
+                    for label, r in responses.items()]
+    errors = [Curve(label, r.time, 1e3 * (r.reference - r.output("position"))) for label, r in responses.items()]
+    sine = panels_figure([Panel("position about 0.2 m [mm]", time_curves), Panel("error X − Y [mm]", errors)],
+                         "time [s]")
+    settled = {label: r.time >= 1.0 for label, r in responses.items()}
+    lissajous = panels_figure([Panel("output Y [mm]", [
+        Curve(label, 1e3 * (r.reference[settled[label]] - SINE_CENTRE),
+              1e3 * (r.output("position")[settled[label]] - SINE_CENTRE)) for label, r in responses.items()]
+        + [Curve("Y = X", [-10, 10], [-10, 10], ":")])], "command X [mm] (after 1 s)")
+    appendix = _appendix_servo()
+    centre = appendix.operating_point(position=0.5)
+    design = takahashi(appendix, centre, sample_time=1e-3)
+    step = simulate(appendix, design.controller, Step(amplitude=0.01, initial=0.5), 1.0)
+    pid = panels_figure([Panel("position [mm]", [Curve("command", step.time, 1e3 * step.reference, ":"),
+                                                  Curve("piston", step.time, 1e3 * step.output("position"))]),
+                         Panel("valve current [mA]", [Curve("current", step.time, 1e3 * step.inputs[:, 0])])],
+                        "time [s]")
+    return [("Fig 9-3: §7.1 servo following a 1 Hz sine command without and with feed-forward (nonlinear)", sine),
+            ("Fig 9-4: output Y against command X without and with feed-forward", lissajous),
+            ("§9.3.4: step response of the Takahashi PID (Ts = 1 ms) on the Appendix-1 servo (nonlinear)", pid)]
 
 
 if __name__ == "__main__":

@@ -153,3 +153,15 @@ def test_sampled_pi_with_clamping_leaves_saturation_without_a_bump(appendix1_ser
     assert saturated.size > 100  # the step saturates the valve for a while
     after = current[saturated[-1]:]
     assert np.max(np.abs(np.diff(after))) < 0.02 * 0.05
+
+
+@pytest.mark.parametrize("sample_time", [None, 1e-3])
+def test_controller_filters_start_charged_so_a_servo_at_rest_stays_at_rest(appendix1_servo, sample_time):
+    """A derivative filter on the measured position and a feed-forward filter on the reference start in
+    equilibrium with x = 0.5 m: no kick at t = 0 (with zero filter states the first current is −kd/Tf·0.5 m ≫ iN)."""
+    controller = ServoController(
+        pid=PID(kp=0.5, ki=0.5, kd=0.01, derivative_filter_time=1e-3), sample_time=sample_time,
+        feedforward=(VelocityFeedForward(gain=0.01),), output_limits=(-0.05, 0.05))
+    response = simulate(appendix1_servo, controller, Constant(0.5), 0.2)
+    assert np.max(np.abs(response.inputs[:, 0])) < 1e-6  # A
+    assert np.max(np.abs(response.output("position") - 0.5)) < 1e-9  # m

@@ -4,6 +4,7 @@ model equals the textbook closed form (Rydberg §4.2, §7.1, example 4.1.1)."""
 
 import math
 from dataclasses import replace
+from pathlib import Path
 
 import casadi as ca
 import control
@@ -13,6 +14,7 @@ from scipy.linalg import expm
 
 from workbench.analysis import evaluate
 from workbench.plants.checks import assert_exact_jacobian_matches_finite_differences
+from workbench.reproduction import load_example
 from workbench.plants import (
     AsymmetricCylinder, FirstOrderValve, Fluid, FourWayValve, MassLoad, RotaryActuator, SecondOrderValve,
     StaticValve, SymmetricCylinder, ThreeWayValve, ValveControlledServo,
@@ -176,13 +178,9 @@ def test_valve_dynamics_appear_as_first_order_lag(section_7_1_servo):
 
 # -- example 4.1.1: resonance over the stroke of an asymmetric cylinder ---------------------------------
 
-def example_4_1_1(k):
-    """rydberg_ch4-5.md §3.1: A1 = 0.02 m², A2 = 0.75·A1, xp,max = 1 m, VL = k·A1·xp,max, βe = 1000 MPa (Mt cancels)."""
-    return ValveControlledServo(
-        valve=FourWayValve(rated_flow=0.01, rated_current=0.1, centre_leakage=1e-12),
-        actuator=AsymmetricCylinder(piston_area=0.02, area_ratio=0.75, stroke=1.0,
-                                    line_volume_a=k * 0.02, line_volume_b=k * 0.02),
-        load=MassLoad(mass=1000.0), fluid=Fluid(bulk_modulus=1.0e9), supply_pressure=21e6)
+#: rydberg_ch4-5.md §3.1: A1 = 0.02 m², A2 = 0.75·A1, xp,max = 1 m, VL = k·A1·xp,max, βe = 1000 MPa (Mt cancels);
+#: built by the example script, so the test and the reproduction share one definition
+example_4_1_1 = load_example(Path(__file__).parents[2] / "designs" / "examples" / "rydberg_4_1_1.py").servo
 
 
 # [D] values of rydberg_ch4-5.md §3.1, four decimals: tolerance 1e-4 absolute on the ratio

@@ -174,7 +174,7 @@ def simulate(
     controller_next, current, _ = controller.function(xc, signals, p)
     plant_rate = servo.function(x, ca.vertcat(current, force))[0] / scale
     options = {"abstol": atol, "reltol": rtol, "max_num_steps": 100000}
-    start = np.concatenate([initial.state / scale, np.zeros(m)])
+    start = np.concatenate([initial.state / scale, _controller_at_rest(servo, controller, initial, reference, load_force)])
     if controller.sampled:
         trajectory, times = _rollout_sampled(servo, controller, reference, load_force, duration, start, options)
     else:
@@ -182,6 +182,14 @@ def simulate(
         trajectory, times = _integrate_continuous(dae, reference, load_force, duration, start, options,
                                                   output_interval or duration / 1000)
     return _response(servo, controller, reference, load_force, times, trajectory)
+
+
+def _controller_at_rest(servo, controller, initial: OperatingPoint, reference: Profile, load_force: Profile):
+    """The controller's :meth:`initial_state` for the signals just before t = 0 (plant at ``initial``)."""
+    before = -1e-12
+    outputs = servo.function(initial.state, ca.vertcat(0.0, float(load_force.value(before))))[1]
+    signals = _signals(servo, controller, outputs, float(reference.value(before)))
+    return np.asarray(controller.initial_state(np.asarray(signals, dtype=float).ravel()), dtype=float)
 
 
 def _integrate_continuous(dae, reference, load_force, duration, start, options, interval):

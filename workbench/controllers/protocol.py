@@ -48,6 +48,26 @@ class Controller(Protocol):
 
     def to_statespace(self) -> control.StateSpace: ...
 
+    def initial_state(self, signals: np.ndarray) -> np.ndarray:
+        """Internal states at the start of a simulation whose measured ``signals`` are at rest."""
+        ...
+
+
+def rest_state(controller: Controller, signals: np.ndarray) -> np.ndarray:
+    """States of a linear controller in equilibrium with constant ``signals``: ``A·x + B·s = 0`` (continuous) or
+    ``x = A·x + B·s`` (sampled), the minimum-norm solution, so integrators stay empty.
+
+    Filters charged this way (a derivative filter on the measured position, a feed-forward filter
+    on the reference) give no spurious kick at t = 0.
+    """
+    linear = controller.to_statespace()
+    a, b = np.asarray(linear.A, dtype=float), np.asarray(linear.B, dtype=float)
+    if a.size == 0:
+        return np.zeros(0)
+    matrix = np.eye(a.shape[0]) - a if controller.sampled else a
+    rhs = b @ np.asarray(signals, dtype=float).ravel()
+    return np.linalg.lstsq(matrix, rhs if controller.sampled else -rhs, rcond=1e-12)[0]
+
 
 def saturate(command, limits: tuple[float, float] | None):
     """``command`` clipped to ``limits`` (lower, upper) with CasADi ``fmin``/``fmax``; unchanged without limits."""

@@ -21,7 +21,7 @@ import numpy as np
 
 from workbench.controllers.blocks import PID, SIGNALS, LinearElement, PreFilter, StateSpaceMatrices
 from workbench.controllers.parameters import Parameter
-from workbench.controllers.protocol import linearized_law, saturate
+from workbench.controllers.protocol import linearized_law, rest_state, saturate
 from workbench.errors import ParameterError
 from workbench.plants.validation import require_positive
 
@@ -245,6 +245,10 @@ class ServoController:
     @property
     def parameter_vector(self) -> np.ndarray:
         return np.array([p.value for p in self.parameters], dtype=float)
+
+    def initial_state(self, signals: np.ndarray) -> np.ndarray:
+        """Filters in equilibrium with the signals at rest, the integral empty (:func:`rest_state`)."""
+        return rest_state(self, signals)
 
     def to_statespace(self) -> control.StateSpace:
         """The linear controller (saturation ignored): inputs :attr:`signals`, output ``current``.

@@ -663,6 +663,10 @@ class StateFeedbackController:
         return ca.Function("state_feedback", [x, s, p], list(self.law(x, s)), ["x", "s", "p"],
                            ["next", "current", "unsaturated"])
 
+    def initial_state(self, signals: np.ndarray) -> np.ndarray:
+        """Observer and integral states at rest: zero deviations from the design point."""
+        return np.zeros(len(self.state_names))
+
     def to_statespace(self) -> control.StateSpace:
         """The linear controller (saturation ignored): inputs :attr:`signals` (deviations), output ``current``."""
         x, s = ca.SX.sym("x", len(self.state_names)), ca.SX.sym("s", len(self.signals))

@@ -1,9 +1,11 @@
-"""Reports: figures (data -> matplotlib Figure) and the self-contained HTML page of a results dictionary.
+"""Reports: figures (data -> matplotlib Figure) and self-contained HTML pages.
 
-``render_html(results)`` gives the page, ``write_report(results, directory)`` writes it
-atomically as ``directory/index.html``; the results layout is ``workbench/report/schema.md``.
+``render_html(results)`` gives the page of a design, ``write_report(results, directory)`` writes
+it atomically as ``directory/index.html``; the results layout is ``workbench/report/schema.md``.
+``write_example_report`` writes the page of a reproduction script.
 """
 
+from workbench.report.example_report import ExampleReport, render_example_html, write_example_report
 from workbench.report.render import render_html, write_report
 
-__all__ = ["render_html", "write_report"]
+__all__ = ["ExampleReport", "render_example_html", "render_html", "write_example_report", "write_report"]

@@ -10,6 +10,7 @@ from __future__ import annotations
 
 import io
 import math
+from dataclasses import dataclass
 from typing import Mapping, Sequence
 
 import matplotlib
@@ -229,6 +230,62 @@ def stiffness_figure(stiffness: Mapping) -> Figure:
     axes.grid(True, which="both", lw=0.3)
     _legend(axes)
     return figure
+
+
+@dataclass(frozen=True)
+class Curve:
+    """One line of a :class:`Panel`: ``y`` against ``x``, with its legend label and matplotlib line style."""
+
+    label: str
+    x: Sequence[float]
+    y: Sequence[float]
+    style: str = "-"
+
+
+@dataclass(frozen=True)
+class Panel:
+    """One axes of :func:`panels_figure`: its curves, y label and scale."""
+
+    ylabel: str
+    curves: Sequence[Curve]
+    log_y: bool = False
+
+
+def panels_figure(panels: Sequence[Panel], xlabel: str, log_x: bool = False) -> Figure:
+    """Panels stacked over a shared x axis, one legend each (the example reports' figures).
+
+    Examples
+    --------
+    >>> figure = panels_figure([Panel("y [m]", [Curve("ramp", [0, 1], [0, 2])])], "time [s]")
+    >>> len(figure.axes)
+    1
+    """
+    figure = Figure(figsize=(7.5, 2.2 + 2.3 * len(panels)), layout="constrained")
+    axes_list = np.atleast_1d(figure.subplots(len(panels), 1, sharex=True))
+    for axes, panel in zip(axes_list, panels):
+        for curve in panel.curves:
+            axes.plot(_array(curve.x), _array(curve.y), curve.style, lw=1.3, label=curve.label.replace("$", r"\$"))
+        if log_x:
+            axes.set_xscale("log")
+        if panel.log_y:
+            axes.set_yscale("log")
+        axes.set_ylabel(panel.ylabel)
+        axes.grid(True, which="both", lw=0.3)
+        _legend(axes)
+    axes_list[-1].set_xlabel(xlabel)
+    return figure
+
+
+def frequency_response_figure(responses: Sequence[tuple[str, Sequence[float], Sequence[complex]]],
+                              magnitude_label: str = "magnitude [dB]") -> Figure:
+    """Bode magnitude (dB) and unwrapped phase (deg) of several responses ``(label, ω [rad/s], G(jω))``."""
+    magnitude, phase = [], []
+    for label, omega, values in responses:
+        values = np.asarray(values, dtype=complex)
+        magnitude.append(Curve(label, omega, 20 * np.log10(np.abs(values))))
+        phase.append(Curve(label, omega, np.degrees(np.unwrap(np.angle(values)))))
+    return panels_figure([Panel(magnitude_label, magnitude), Panel("phase [deg]", phase)],
+                         "angular frequency ω [rad/s]", log_x=True)
 
 
 def report_figures(results: Mapping) -> list[tuple[str, Figure]]:

@@ -81,6 +81,16 @@ def _sections(results: Mapping, figures: list) -> dict[str, str]:
     return {key: title for key, title in SECTIONS.items() if shown.get(key, True)}
 
 
+def _resource(name: str) -> str:
+    return files("workbench.report").joinpath(name).read_text(encoding="utf-8")
+
+
+def render_page(template_name: str, **context) -> str:
+    """Render one of the package's page templates with the shared stylesheet and filters."""
+    return _environment().from_string(_resource(template_name)).render(style=Markup(_resource("style.css")),
+                                                                     **context)
+
+
 def _environment() -> jinja2.Environment:
     environment = jinja2.Environment(autoescape=True, undefined=jinja2.StrictUndefined, trim_blocks=True,
                                      lstrip_blocks=True)
@@ -125,9 +135,8 @@ def render_html(results: Mapping) -> str:
     """
     _check(results)
     figures = [(caption, Markup(figure_svg(figure))) for caption, figure in report_figures(results)]
-    template = files("workbench.report").joinpath("template.html.j2").read_text(encoding="utf-8")
-    return _environment().from_string(template).render(
-        results=results, figures=figures, sections=_sections(results, figures), quantities=QUANTITIES)
+    return render_page("template.html.j2", results=results, figures=figures, sections=_sections(results, figures),
+                       quantities=QUANTITIES)
 
 
 def write_report(results: Mapping, directory: str | os.PathLike) -> Path:
