@@ -140,5 +140,5 @@ def run(name: str, problem: TuningProblem, repeats: int) -> None:
 
 
 if __name__ == "__main__":
-    run("a", problem_a(), repeats=5)
+    run("a", problem_a(), repeats=9)
     run("b", problem_b(), repeats=1)

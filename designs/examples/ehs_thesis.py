@@ -18,6 +18,7 @@ Run ``workbench reproduce ehs_thesis`` or ``python designs/examples/ehs_thesis.p
 
 from __future__ import annotations
 
+import functools
 import math
 from dataclasses import replace
 
@@ -25,6 +26,8 @@ import control
 import numpy as np
 
 from workbench.analysis import LoopAnalysis, analyse_loop, analyse_plant_loop, gain_margin, static_gain
+from workbench.analysis.references import Step
+from workbench.analysis.simulation import simulate
 from workbench.controllers import PID, ServoController
 from workbench.plants import (
     Fluid, FourWayValve, MassLoad, SecondOrderValve, SymmetricCylinder, ValveControlledServo,
@@ -118,6 +121,7 @@ def ziegler_nichols_pid() -> ServoController:
                                    derivative_filter_time=derivative * period / 10))
 
 
+@functools.lru_cache(maxsize=None)
 def tuned_pid() -> ServoController:
     """PID on (19) by the CasADi tuner: least step-tracking error with A_m ≥ 6 dB and φ_m ≥ 45°."""
     start = ServoController(pid=PID(kp=100.0, ki=10.0, kd=100.0, derivative_filter_time=0.05,
@@ -290,6 +294,103 @@ def _friction_rows() -> list[Comparison]:
 def comparisons() -> list[Comparison]:
     return _eq19_rows() + _stability_rows() + _physical_rows() + _friction_rows()
 
+
+# -- figures ---------------------------------------------------------------------------------------------
+PHYSICAL_STEP, PHYSICAL_START = 1e-3, TOTAL_DISPLACEMENT / 2    # m: the Table 3.1 plant's test step about mid-stroke
+
+
+def physical_step_responses(duration: float = 0.05) -> dict[str, tuple[np.ndarray, np.ndarray]]:
+    """Normalised 1 mm steps of the Table 3.1 plant under the Rydberg P gain (row R3): time (s), Δx/Δx_ref.
+
+    Keys: the linearization at mid-stroke, the nonlinear two-chamber model and that model with the
+    LuGre friction and the spring K_s (:func:`friction_plant`).
+    """
+    servo = physical_servo()
+    controller = rydberg_proportional(servo).controller
+    time = np.linspace(0.0, duration, 501)
+    linear = analyse_loop(servo, controller, servo.operating_point(PHYSICAL_START)).loop.channel("position",
+                                                                                                "reference")
+    responses = {"linearized two-chamber model": (time, control.step_response(linear, time).y[0, 0])}
+    for name, plant in (("nonlinear two-chamber model", servo),
+                        ("nonlinear, LuGre friction and K_s", friction_plant())):
+        run = simulate(plant, controller, Step(PHYSICAL_STEP, initial=PHYSICAL_START), duration,
+                       output_interval=duration / 500)
+        responses[name] = (run.time, (run.output("position") - PHYSICAL_START) / PHYSICAL_STEP)
+    return responses
+
+
+def _k10_figure():
+    """Fig. 3.8 on (19) (left) and the Table 3.1 plant's P loop (right); normalised steps."""
+    from matplotlib.figure import Figure
+    figure = Figure(figsize=(10.0, 4.2), layout="constrained")
+    thesis, physical = figure.subplots(1, 2)
+    time = np.linspace(0.0, 60.0, 601)
+    thesis.plot(time, control.step_response(proportional_loop(FIGURE_3_8_GAIN), time).y[0, 0],
+                label="eq. (19), unity feedback, K = 10")
+    final = FIGURE_3_8_GAIN / (DENOMINATOR[-1] + FIGURE_3_8_GAIN)
+    thesis.axhline(final, color="tab:red", ls="--", lw=1.0, label=f"final value K/(200 + K) = {final:.3f}")
+    thesis.axhline(1.0, color="grey", ls=":", lw=1.0, label="reference")
+    thesis.set_xlabel("time t [s]")
+    thesis.set_ylabel("position per unit step x/r [–]")
+    for name, (t, y) in physical_step_responses().items():
+        physical.plot(1e3 * t, y, "--" if name.startswith("linearized") else "-", label=name)
+    physical.axhline(1.0, color="grey", ls=":", lw=1.0, label="reference")
+    physical.set_xlabel("time t [ms]")
+    physical.set_ylabel("position per step Δx/Δx_ref [–]")
+    for axes in (thesis, physical):
+        axes.grid(True, lw=0.3)
+        axes.legend(loc="best", fontsize="small")
+    return figure
+
+
+def _pid_figure():
+    """Unit steps of the PID designs on (19): position and plant input, with the K = 10 loop for contrast."""
+    from workbench.report.figures import Curve, Panel, panels_figure
+    time = np.linspace(0.0, 30.0, 1501)
+    positions = [Curve("P, K = 10 (Fig. 3.8)", time,
+                       control.step_response(proportional_loop(FIGURE_3_8_GAIN), time).y[0, 0], ":")]
+    inputs = []
+    labels = {"ziegler_nichols": "Ziegler–Nichols PID",
+              "casadi_tuner": "CasADi-tuned PID (A_m ≥ 6 dB, φ_m ≥ 45°)"}
+    for key, analysis in pid_designs().items():
+        name = labels[key]
+        positions.append(Curve(name, time, control.step_response(
+            analysis.loop.channel("position", "reference"), time).y[0, 0]))
+        inputs.append(Curve(name, time, control.step_response(
+            analysis.loop.channel("current", "reference"), time).y[0, 0]))
+    return panels_figure([Panel("position per unit step x/r [–]", positions),
+                          Panel("plant input u of eq. (19) per unit step [–]", inputs)], "time t [s]")
+
+
+def _stability_figure():
+    """Largest closed-loop pole real part of den(s) + K over K, with the stated and the Routh ranges."""
+    from workbench.report.figures import Curve, Panel, panels_figure
+    low, high, _ = routh_gain_limits()
+    gains = np.linspace(1.5 * low, 1.2 * high, 1201)
+    slowest = [np.roots([*DENOMINATOR[:-1], DENOMINATOR[-1] + gain]).real.max() for gain in gains]
+    figure = panels_figure([Panel("largest closed-loop pole real part [1/s]", [
+        Curve("den(s) + K = 0, eq. (19)", gains, slowest),
+        Curve("K = 10 (Fig. 3.8)", [FIGURE_3_8_GAIN], [np.roots(
+            [*DENOMINATOR[:-1], DENOMINATOR[-1] + FIGURE_3_8_GAIN]).real.max()], "o")])], "proportional gain K [–]")
+    axes = figure.axes[0]
+    axes.axhline(0.0, color="grey", lw=0.8)
+    axes.axvspan(*STATED_RANGE, color="tab:orange", alpha=0.35, label="thesis: 0 < K < 50")
+    axes.axvspan(low, high, color="tab:green", alpha=0.1, label=f"model (Routh): {low:g} < K < {high:.1f}")
+    axes.legend(loc="best", fontsize="small")
+    return figure
+
+
+def figures() -> list:
+    return [
+        ("K = 10 response: Fig. 3.8, unity feedback around eq. (19) with its final value (the thesis states no "
+         "numbers for it), and the Table 3.1 two-chamber model (linearized, nonlinear, nonlinear with LuGre "
+         "friction) under the Rydberg P gain of row R3 (K has no unit on that plant): it integrates, no "
+         "steady-state error", _k10_figure()),
+        ("Unit-step responses of the workbench PID designs on eq. (19) (Ziegler–Nichols from the ultimate gain, "
+         "CasADi-tuned) against the thesis's K = 10", _pid_figure()),
+        ("Proportional stability range of eq. (19): the largest closed-loop pole real part against K, the "
+         "thesis's stated 0 < K < 50 and the model's Routh–Hurwitz range", _stability_figure()),
+    ]
 
 if __name__ == "__main__":
     for comparison in comparisons():

@@ -6,13 +6,18 @@ Table 1 identity; each is recomputed from :class:`~workbench.plants.flapper_nozz
 with both readings of the suspect armature stiffness K_θ (9.45e-4 as printed, 9.45 N·m/rad), and
 from the :class:`~workbench.plants.transmission_line.TransmissionLine` (§1.5), the Table 1 cylinder
 (§1.8) and the :class:`~workbench.plants.flapper_nozzle_servo.FlapperNozzleForceServo` under PI force
-control on an assumed pendulum (Fig. 6, qualitative only).
+control on an assumed pendulum (Fig. 6, qualitative only), compared with the digest's reconstructed
+"force control method using the nonlinear model" (§1.7 [R]), :class:`FlowInversionForceLaw`. The lines
+stay lossless: the laminar resistance 128μL/(πd⁴) needs a viscosity, which Table 1 does not give.
 Run ``workbench reproduce force_control`` or ``python designs/examples/force_control.py``.
 """
 
 from __future__ import annotations
 
+import functools
 import math
+from dataclasses import dataclass, replace
+from typing import NamedTuple
 
 import casadi as ca
 import control
@@ -22,7 +27,7 @@ from scipy.optimize import brentq
 from workbench.plants import smooth
 from workbench.plants.actuators import SymmetricCylinder
 from workbench.plants.base import OperatingPoint
-from workbench.plants.flapper_nozzle_servo import FlapperNozzleForceServo
+from workbench.plants.flapper_nozzle_servo import FlapperNozzleForceServo, Pendulum
 from workbench.plants.flapper_nozzle import (
     ARMATURE_STIFFNESS_AS_PRINTED,
     ARMATURE_STIFFNESS_CORRECTED,
@@ -39,6 +44,11 @@ CHAMBER_VOLUME = 1.9439e-5   # Table 1 V_0: oil volume of each chamber at mid-st
 #: Table 1 pipe line (A_pl, L_pl) with the Table 1 oil
 LINE = dict(area=3.1669e-5, length=0.5, density=867.0, bulk_modulus=1.2e9)
 DERIVED = "derived, not printed (digest [C] value; the paper prints no results)"
+#: Fig. 3 drives the bare cylinder: a 1 µg pendulum (J_L/r² = 2.5e-8 kg against m_p = 0.1 kg) stands for no load
+NO_LOAD = Pendulum(mass=1e-9)
+#: PI force test (assumed, Fig. 6 prints none): hold 200 N, step to 300 N; the flow-inversion comparison filters
+#: the step (first order, τ = 10 ms) so that its Ḟ_ref exists, and runs both controllers on that reference
+HOLDING_FORCE, TARGET_FORCE, REFERENCE_TIME_CONSTANT = 200.0, 300.0, 0.010
 
 
 def operating_point(valve: FlapperNozzleValve, current: float, load_pressure: float = 0.0) -> OperatingPoint:
@@ -50,9 +60,10 @@ def operating_point(valve: FlapperNozzleValve, current: float, load_pressure: fl
     return valve.steady_state(fixed, guess)
 
 
+@functools.lru_cache(maxsize=None)
 def step_response(valve: FlapperNozzleValve, current: float = STEP_CURRENT, duration: float = 0.03,
                   samples: int = 3001) -> tuple[np.ndarray, np.ndarray]:
-    """Nonlinear response from the null state to a current step (CVODES BDF, scaled states).
+    """Nonlinear response from the null state to a current step (CVODES BDF, scaled states; cached).
 
     Returns the time grid (s) and the outputs (rows: ``spool_position``, ``flow_a``, ``flow_b``,
     ``flapper``) with the load ports at P_s/2.
@@ -72,6 +83,39 @@ def trajectory(x: ca.SX, ode: ca.SX, x0: np.ndarray, time: np.ndarray) -> np.nda
     flow = ca.integrator("flow", "cvodes", {"x": x, "ode": ode}, 0.0, time[1:],
                          {"abstol": 1e-10, "reltol": 1e-9, "max_num_steps": 1_000_000})
     return np.hstack([np.asarray(x0, dtype=float)[:, None], np.asarray(flow(x0=x0)["xf"])])
+
+
+@functools.lru_cache(maxsize=None)
+def piston_step_response(valve: FlapperNozzleValve, current: float = STEP_CURRENT, duration: float = 0.05,
+                         samples: int = 501) -> tuple[np.ndarray, np.ndarray]:
+    """Fig. 3 with the piston: the current step on valve + Table 1 lines + cylinder, unloaded (cached).
+
+    Starts at rest, spool centred, lines at P_s/2. Returns the time grid (s) and the servo's states
+    (rows, :attr:`FlapperNozzleForceServo.state_names`; ``xs`` is −x_v).
+    """
+    servo = FlapperNozzleForceServo(valve=valve, line=TransmissionLine(**LINE), load=NO_LOAD)
+    scale = servo.state_scale
+    x = ca.SX.sym("x", len(scale))
+    ode = servo.function(x * scale, current)[0] / scale
+    time = np.linspace(0.0, duration, samples)
+    return time, trajectory(x, ode, servo.rest_state(0.0) / scale, time) * scale[:, None]
+
+
+def line_pressure_response(line: TransmissionLine | None, omega: np.ndarray,
+                           chamber_volume: float = CHAMBER_VOLUME) -> np.ndarray:
+    """Cylinder-chamber pressure per valve-port flow, P_cyl/Q_valve (Pa·s/m³) at ``omega`` (rad/s), piston blocked.
+
+    The line's ladder ends in the chamber's capacitance V_0/β (as in :class:`FlapperNozzleForceServo`);
+    ``line=None`` is the chamber alone, ``1/(jω·V_0/β)``.
+    """
+    beta = LINE["bulk_modulus"]
+    if line is None:
+        return 1 / (1j * omega * chamber_volume / beta)
+    x, flow = ca.SX.sym("x", len(line.state_names)), ca.SX.sym("q")
+    rates = ca.vertcat(*line.rates(ca.vertsplit(x), flow, 0.0, chamber_volume / beta))
+    a = np.array(ca.DM(ca.jacobian(rates, x)))
+    b = np.array(ca.DM(ca.jacobian(rates, flow)))[:, 0]
+    return np.array([np.linalg.solve(1j * w * np.eye(len(b)) - a, b)[-1] for w in omega])
 
 
 def crossing_time(time: np.ndarray, signal: np.ndarray, level: float) -> float:
@@ -145,25 +189,160 @@ def pi_gains(plant: control.StateSpace) -> tuple[float, float]:
     return proportional, proportional / 0.030
 
 
-def pi_force_response(servo: FlapperNozzleForceServo, start: OperatingPoint, gains: tuple[float, float],
-                      reference: float, duration: float = 0.3, samples: int = 301) -> tuple[np.ndarray, np.ndarray]:
-    """Nonlinear closed loop ``i = i_0 + K_P·e + K_I·∫e`` from ``start`` to a force step ``reference`` (N).
+@dataclass(frozen=True)
+class FlowInversionForceLaw:
+    """Model-based force control by valve-flow inversion (digest §1.7 [R]; the paper names, not prints, it).
 
-    The current is smoothly clipped at ±30 mA (:func:`~workbench.plants.smooth.clip`, width 10 µA); no
-    anti-windup (the test step stays far inside the limit).
+    Asks for the load flow that makes the force error decay at ``force_error_rate`` and compensates
+    the piston's displacement flow, then inverts the critical-centre metering and the valve's static
+    gain, with integral action against the model's errors::
 
-    Returns the time grid (s) and the outputs (rows ``force``, ``position``, ``spool_position``).
+        Q_L = V/(2βA)·(Ḟ_ref + k·e_F) + A·ẋ_p,    x_v = Q_L / (C_d·w·√((P_s − sgn(Q_L)·P_L)/ρ))
+        i   = x_v/(K_t/(K_f·L_fb)) + K_I·∫e_F dt,  P_L = F/A
+
+    ``sgn`` is :func:`~workbench.plants.smooth.sign` (width 1e-9 m³/s) and the root's argument is held
+    above ``P_s/20`` by :func:`~workbench.plants.smooth.ramp` (width 1e5 Pa). The clearance ``c`` is
+    left out of the inversion: the model's metering differs from it within ``|x_v| ≲ c`` and by the
+    closed land's leak (≈ c/x_v), and the integral action removes what remains.
+
+    Attributes
+    ----------
+    valve : FlapperNozzleValve
+    piston_area : float
+        A, m².
+    volume : float
+        V, oil volume of one side (chamber at mid-stroke plus line), m³.
+    force_error_rate : float
+        k, 1/s.
+    integral_gain : float
+        K_I, A/(N·s).
     """
-    scale = np.concatenate([servo.state_scale, [1e-2]])
+
+    valve: FlapperNozzleValve
+    piston_area: float
+    volume: float
+    force_error_rate: float
+    integral_gain: float
+
+    def current(self, error, integral, reference_rate, force, velocity):
+        """Valve current (A) from e_F (N), ∫e_F (N·s), Ḟ_ref (N/s), F (N) and ẋ_p (m/s); floats or CasADi."""
+        valve, area = self.valve, self.piston_area
+        flow = (self.volume / (2 * valve.bulk_modulus * area) * (reference_rate + self.force_error_rate * error)
+                + area * velocity)
+        drop = valve.supply_pressure - smooth.sign(flow, 1e-9) * force / area
+        drop = valve.supply_pressure / 20 + smooth.ramp(drop - valve.supply_pressure / 20, 1e5)
+        spool = flow / (valve.discharge_coefficient * valve.port_width * (drop / valve.density) ** 0.5)
+        return spool / valve.ideal_spool_gain + self.integral_gain * integral
+
+
+def flow_inversion_law(servo: FlapperNozzleForceServo, start: OperatingPoint,
+                       gains: tuple[float, float]) -> FlowInversionForceLaw:
+    """The flow-inversion law on ``servo`` with V = V_0 + line volume and the PI's K_I.
+
+    k is set so that at ``start`` the law's ∂i/∂e_F equals the PI's K_P: both loops then have the same
+    linear feedback there, and what differs is the model-based part (Ḟ_ref, A·ẋ_p and the metering's
+    pressure dependence).
+    """
+    line = servo.line
+    unit = FlowInversionForceLaw(valve=servo.valve, piston_area=servo.piston_area,
+                                 volume=servo.chamber_volume + line.capacitance * line.bulk_modulus,
+                                 force_error_rate=1.0, integral_gain=gains[1])
+    error = ca.SX.sym("e")
+    held = float(servo.outputs(start.state, start.input)[0])
+    slope = ca.Function("slope", [error], [ca.jacobian(unit.current(error, 0.0, 0.0, held, 0.0), error)])
+    return replace(unit, force_error_rate=gains[0] / float(slope(0.0)))
+
+
+def force_loop_response(servo: FlapperNozzleForceServo, start: OperatingPoint, law, reference: float,
+                        duration: float = 0.3, samples: int = 301,
+                        reference_time_constant: float | None = None) -> tuple[np.ndarray, np.ndarray]:
+    """Nonlinear force loop from ``start`` to a force step ``reference`` (N), optionally first-order filtered.
+
+    ``law(error, integral, reference_rate, force, velocity) -> current`` (A, as
+    :meth:`FlowInversionForceLaw.current`) is offset by the holding current of ``start`` and
+    smoothly clipped at ±30 mA (:func:`~workbench.plants.smooth.clip`, width 10 µA); no anti-windup.
+    With ``reference_time_constant`` τ (s) the reference is ``r_f`` with ``τ·ṙ_f = reference − r_f``
+    from the held force, and ``Ḟ_ref = ṙ_f``; else a step with ``Ḟ_ref = 0``.
+
+    Returns the time grid (s) and rows ``force``, ``position``, ``spool_position``, ``current`` (A),
+    ``reference`` (N).
+    """
+    held = float(servo.outputs(start.state, start.input)[0])
+    scale = np.concatenate([servo.state_scale, [1e-2, 1e2]])
     x = ca.SX.sym("x", len(scale))
-    plant_x = x[:-1] * scale[:-1]
-    error = reference - servo.function(plant_x, 0.0)[1][0]
-    current = start.input[0] + gains[0] * error + gains[1] * x[-1] * scale[-1]
-    clipped = smooth.clip(current, CURRENT_LIMIT, 1e-5)
-    ode = ca.vertcat(servo.function(plant_x, clipped)[0], error) / scale
+    plant_x, integral, filtered = x[:-2] * scale[:-2], x[-2] * scale[-2], x[-1] * scale[-1]
+    rate = 0.0 if reference_time_constant is None else (reference - filtered) / reference_time_constant
+    target = reference if reference_time_constant is None else filtered
+    force = servo.function(plant_x, 0.0)[1][0]
+    law_current = law(target - force, integral, rate, force, plant_x[-1])
+    current = smooth.clip(start.input[0] + law_current, CURRENT_LIMIT, 1e-5)
+    ode = ca.vertcat(servo.function(plant_x, current)[0], target - force, rate) / scale
     time = np.linspace(0.0, duration, samples)
-    states = trajectory(x, ode, np.concatenate([start.state, [0.0]]) / scale, time) * scale[:, None]
-    return time, np.column_stack([servo.outputs(s[:-1], [0.0]) for s in states.T])
+    x0 = np.concatenate([start.state, [0.0, held]]) / scale
+    states = trajectory(x, ode, x0, time) * scale[:, None]
+    signals = ca.Function("signals", [x], [ca.vertcat(servo.function(plant_x, current)[1], current, target)])
+    return time, np.asarray(signals(states / scale[:, None]))
+
+
+def pi_force_response(servo: FlapperNozzleForceServo, start: OperatingPoint, gains: tuple[float, float],
+                      reference: float, duration: float = 0.3, samples: int = 301,
+                      reference_time_constant: float | None = None) -> tuple[np.ndarray, np.ndarray]:
+    """:func:`force_loop_response` under PI, ``i = i_0 + K_P·e + K_I·∫e`` (gains A/N, A/(N·s))."""
+    def law(error, integral, reference_rate, force, velocity):
+        return gains[0] * error + gains[1] * integral
+    return force_loop_response(servo, start, law, reference, duration, samples, reference_time_constant)
+
+
+class ForceTest(NamedTuple):
+    """The force servo of the PI tests (Table 1 valve with K_θ = 9.45 N·m/rad, lines, assumed pendulum).
+
+    Attributes
+    ----------
+    servo : FlapperNozzleForceServo
+    start : OperatingPoint
+        Holding :data:`HOLDING_FORCE`.
+    gains : tuple of float
+        PI K_P (A/N), K_I (A/(N·s)) of :func:`pi_gains`.
+    inversion : FlowInversionForceLaw
+        :func:`flow_inversion_law` with those gains.
+    """
+
+    servo: FlapperNozzleForceServo
+    start: OperatingPoint
+    gains: tuple[float, float]
+    inversion: FlowInversionForceLaw
+
+
+@functools.lru_cache(maxsize=None)
+def force_test() -> ForceTest:
+    """The :class:`ForceTest` (cached)."""
+    servo = FlapperNozzleForceServo(valve=FlapperNozzleValve.table_1(ARMATURE_STIFFNESS_CORRECTED),
+                                    line=TransmissionLine(**LINE))
+    start = holding_point(servo, HOLDING_FORCE)
+    gains = pi_gains(force_plant(servo, start))
+    return ForceTest(servo, start, gains, flow_inversion_law(servo, start, gains))
+
+
+@functools.lru_cache(maxsize=None)
+def force_control_runs() -> dict[str, tuple[np.ndarray, np.ndarray]]:
+    """The force tests of :func:`force_test` (cached), by name: PI on the 200 → 300 N step, and PI and the
+    flow-inversion law on the filtered step (:func:`force_loop_response` outputs)."""
+    test = force_test()
+    return {
+        "PI, step": pi_force_response(test.servo, test.start, test.gains, TARGET_FORCE),
+        "PI, filtered step": pi_force_response(test.servo, test.start, test.gains, TARGET_FORCE,
+                                               reference_time_constant=REFERENCE_TIME_CONSTANT),
+        "flow inversion, filtered step": force_loop_response(test.servo, test.start, test.inversion.current,
+                                                             TARGET_FORCE,
+                                                             reference_time_constant=REFERENCE_TIME_CONSTANT),
+    }
+
+
+def tracking_measures(time: np.ndarray, outputs: np.ndarray) -> tuple[float, float]:
+    """RMS force error (N) over the run and the last time (s) the force is outside ±1 % of the final target."""
+    error = outputs[4] - outputs[0]
+    outside = np.flatnonzero(np.abs(TARGET_FORCE - outputs[0]) > 0.01 * TARGET_FORCE)
+    return float(np.sqrt(np.mean(error ** 2))), float(time[outside[-1] + 1] if outside.size else time[0])
 
 
 def comparisons() -> list[Comparison]:
@@ -185,9 +364,7 @@ def comparisons() -> list[Comparison]:
     armature = math.sqrt(stiff.armature_feedback_stiffness / stiff.inertia)
     kinematic = f"the ideal x_v = K_t·i/(K_f·L_fb) = {stiff.ideal_spool_gain * STEP_CURRENT * 1e3:.4f} mm"
     line = TransmissionLine(**LINE)
-    servo = FlapperNozzleForceServo(valve=stiff, line=line)
-    start = holding_point(servo, 200.0)
-    _, forces = pi_force_response(servo, start, pi_gains(force_plant(servo, start)), 300.0)
+    _, forces = force_control_runs()["PI, step"]
     beta = LINE["bulk_modulus"]
     stroke = 2 * CHAMBER_VOLUME / PISTON_AREA      # V_0 = A·stroke/2 with no dead volume
     bare = SymmetricCylinder(piston_area=PISTON_AREA, stroke=stroke)
@@ -251,6 +428,99 @@ def comparisons() -> list[Comparison]:
                          bool(abs(forces[0, -1] - 300.0) < 3.0),
                          "qualitative (no gains, reference or pendulum data printed); assumed pendulum, "
                          "K_P = 0.3·K_C, T_i = 30 ms"),
+    ] + _flow_inversion_rows()
+
+
+def _flow_inversion_rows() -> list[Comparison]:
+    """The digest's §1.7 [R] model-based force law against PI on the filtered step (claims: nothing is printed)."""
+    runs = force_control_runs()
+    (pi_rms, pi_settled), (inversion_rms, inversion_settled) = (
+        tracking_measures(*runs[name]) for name in ("PI, filtered step", "flow inversion, filtered step"))
+    final = runs["flow inversion, filtered step"][1][0, -1]
+    rate = force_test().inversion.force_error_rate
+    return [
+        Comparison.claim("§1.7 [R] flow inversion + K_I tracks the filtered 200 → 300 N step (1 % at 0.3 s)",
+                         bool(abs(final - TARGET_FORCE) < 0.01 * TARGET_FORCE),
+                         f"final force {final:.1f} N; k = {rate:.0f} 1/s matches the PI's K_P at the hold, "
+                         "V = V_0 + A_pl·L_pl (Table 1), C_d = 0.61 (digest assumption)"),
+        Comparison.claim("§1.7 [R] flow inversion tracks the filtered step with less RMS force error than PI",
+                         inversion_rms < pi_rms,
+                         f"RMS {inversion_rms:.2f} N against {pi_rms:.2f} N; inside ±1 % of 300 N after "
+                         f"{1e3 * inversion_settled:.0f} ms against {1e3 * pi_settled:.0f} ms (τ = "
+                         f"{1e3 * REFERENCE_TIME_CONSTANT:g} ms reference filter, assumed pendulum)"),
+    ]
+
+
+# -- figures ---------------------------------------------------------------------------------------------
+def _step_figure():
+    """Fig. 3: spool opening, piston velocity and position after the 30 mA step, both K_θ readings."""
+    from workbench.report.figures import Curve, Panel, panels_figure
+    spool, velocity, position = [], [], []
+    for stiffness, name in ((ARMATURE_STIFFNESS_CORRECTED, "K_θ = 9.45 N·m/rad"),
+                            (ARMATURE_STIFFNESS_AS_PRINTED, "K_θ = 9.45e-4 N·m/rad (as printed)")):
+        valve = FlapperNozzleValve.table_1(stiffness)
+        time, states = piston_step_response(valve)
+        milliseconds = 1e3 * time
+        spool.append(Curve(f"{name}, lines and cylinder", milliseconds, -1e3 * states[5]))
+        velocity.append(Curve(name, milliseconds, states[-1]))
+        position.append(Curve(name, milliseconds, 1e3 * (states[-2] - states[-2, 0])))
+    stiff = FlapperNozzleValve.table_1(ARMATURE_STIFFNESS_CORRECTED)
+    time, outputs = step_response(stiff)
+    spool.append(Curve("K_θ = 9.45, valve alone, ports at P_s/2 (the rows' t_63)", 1e3 * time, 1e3 * outputs[0], "--"))
+    point = operating_point(stiff, STEP_CURRENT)
+    opening = float(stiff.outputs(point.state, point.input)[0])
+    ends = [0.0, 1e3 * piston_step_response(stiff)[0][-1]]
+    spool.append(Curve(f"steady opening {1e3 * opening:.4f} mm (digest 0.8214)", ends, [1e3 * opening] * 2, ":"))
+    speed, _ = loaded_piston_speed(stiff, opening)
+    velocity.append(Curve(f"steady speed with B and F_c, {speed:.3f} m/s (digest 0.928 from the ideal x_v)", ends,
+                          [speed] * 2, ":"))
+    return panels_figure([Panel("spool opening x_v [mm]", spool), Panel("piston velocity ẋ_p [m/s]", velocity),
+                          Panel("piston travel x_p − x_p(0) [mm]", position)], "time t [ms]")
+
+
+def _line_figure():
+    """P_cyl/Q_valve with the piston blocked: the Table 1 line (model ladder and a fine one) and no line."""
+    from workbench.report.figures import frequency_response_figure
+    omega = np.logspace(2.0, 5.0, 1200)
+    line = TransmissionLine(**LINE)
+    responses = [(f"line, {line.segments} π segments (the servo model)", omega, line_pressure_response(line, omega)),
+                 ("line, 40 π segments (≈ distributed)", omega,
+                  line_pressure_response(replace(line, segments=40), omega)),
+                 ("no line: chamber V_0 alone", omega, line_pressure_response(None, omega))]
+    figure = frequency_response_figure(responses, "|P_cyl/Q_valve| [dB re 1 Pa·s/m³]")
+    for axes in figure.axes:
+        axes.axvline(2 * math.pi * line.quarter_wave_frequency, color="grey", ls=":", lw=1.0,
+                     label=f"quarter wave c/(4L) = {line.quarter_wave_frequency:.0f} Hz")
+    figure.axes[0].legend(loc="best", fontsize="small")
+    return figure
+
+
+def _force_figure():
+    """Force, valve current and piston travel of the PI and flow-inversion force loops."""
+    from workbench.report.figures import Curve, Panel, panels_figure
+    force, current, travel = [], [], []
+    for name, (time, outputs) in force_control_runs().items():
+        milliseconds = 1e3 * time
+        force.append(Curve(name, milliseconds, outputs[0]))
+        current.append(Curve(name, milliseconds, 1e3 * outputs[3]))
+        travel.append(Curve(name, milliseconds, 1e6 * (outputs[1] - outputs[1, 0])))
+    time, outputs = force_control_runs()["PI, filtered step"]
+    force.append(Curve(f"filtered reference (τ = {1e3 * REFERENCE_TIME_CONSTANT:g} ms)", 1e3 * time, outputs[4], ":"))
+    force.append(Curve("step reference", [0.0, 0.0, 1e3 * time[-1]], [HOLDING_FORCE, TARGET_FORCE, TARGET_FORCE],
+                       ":"))
+    return panels_figure([Panel("rod force F = A·(p_A − p_B) [N]", force), Panel("valve current i [mA]", current),
+                          Panel("piston travel x_p − x_p(0) [µm]", travel)], "time t [ms]")
+
+
+def figures() -> list:
+    return [
+        ("Fig. 3, response to a 30 mA current step of the valve with the Table 1 lines and unloaded cylinder, "
+         "both readings of the armature stiffness K_θ (as printed the pilot ends in a limit cycle); the valve "
+         "alone with its ports at P_s/2 and the digest's steady values for comparison", _step_figure()),
+        ("Table 1 transmission line (digest §1.5, lossless: no viscosity given): cylinder-chamber pressure per "
+         "valve-port flow with the piston blocked, with and without the line", _line_figure()),
+        ("PI force control of the cylinder driving the (assumed) pendulum, 200 → 300 N, against the digest's "
+         "§1.7 flow-inversion law with the same linear gains at the hold (filtered reference)", _force_figure()),
     ]
 
 

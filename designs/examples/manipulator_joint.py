@@ -14,6 +14,7 @@ Run ``workbench reproduce manipulator_joint`` or ``python designs/examples/manip
 
 from __future__ import annotations
 
+import functools
 import math
 from dataclasses import replace
 
@@ -22,7 +23,7 @@ import numpy as np
 
 from workbench.analysis import analyse_plant_loop
 from workbench.analysis.references import Sine
-from workbench.analysis.simulation import simulate
+from workbench.analysis.simulation import TimeResponse, simulate
 from workbench.controllers import PID, ServoController
 from workbench.plants import (
     AsymmetricCylinder, Fluid, FourWayValve, MassLoad, StaticValve, SymmetricCylinder, ValveControlledServo,
@@ -128,9 +129,11 @@ def classic_form_error(voltage: float, halved: bool) -> float:
     return abs(classic - (rates[2] - rates[3])) / abs(classic)
 
 
-def open_loop_step(servo: ValveControlledServo, voltage: float = STEP_VOLTAGE, duration: float = STEP_DURATION,
-                   samples: int = 201) -> tuple[np.ndarray, np.ndarray]:
-    """Times (s) and joint velocities (m/s) after a valve step ``u = voltage`` from rest at mid-stroke (CVODES)."""
+@functools.lru_cache(maxsize=None)
+def open_loop_response(servo: ValveControlledServo, voltage: float = STEP_VOLTAGE, duration: float = STEP_DURATION,
+                       samples: int = 201) -> tuple[np.ndarray, np.ndarray]:
+    """Times (s) and states (rows, ``servo.state_names``) after a valve step ``u = voltage`` from rest at
+    mid-stroke (CVODES; cached)."""
     start = servo.operating_point(position=STROKE / 2)
     scale = servo.state_scale
     x = ca.SX.sym("x", len(servo.state_names))
@@ -139,7 +142,14 @@ def open_loop_step(servo: ValveControlledServo, voltage: float = STEP_VOLTAGE, d
     integrator = ca.integrator("open_loop", "cvodes", {"x": x, "ode": rate}, 0.0, times[1:],
                                {"abstol": 1e-10, "reltol": 1e-8})
     states = np.hstack([(start.state / scale)[:, None], np.asarray(integrator(x0=start.state / scale)["xf"])])
-    return times, states[1] * scale[1]
+    return times, states * scale[:, None]
+
+
+def open_loop_step(servo: ValveControlledServo, voltage: float = STEP_VOLTAGE, duration: float = STEP_DURATION,
+                   samples: int = 201) -> tuple[np.ndarray, np.ndarray]:
+    """Times (s) and joint velocities (m/s) of :func:`open_loop_response`."""
+    times, states = open_loop_response(servo, voltage, duration, samples)
+    return times, states[servo.state_names.index("velocity")]
 
 
 def steady_velocity(servo: ValveControlledServo, voltage: float = STEP_VOLTAGE) -> float:
@@ -163,8 +173,9 @@ def closed_form_velocity(voltage: float = STEP_VOLTAGE) -> float:
     return (-b + math.sqrt(b * b - 4 * a * a * c)) / (2 * a * a)
 
 
+@functools.lru_cache(maxsize=None)
 def tuned_pid(servo: ValveControlledServo | None = None) -> ServoController:
-    """PID on the joint position, CasADi-tuned for A_m ≥ 6 dB and φ_m ≥ 45° at mid-stroke, |u| ≤ U_MAX.
+    """PID on the joint position, CasADi-tuned for A_m ≥ 6 dB and φ_m ≥ 45° at mid-stroke, |u| ≤ U_MAX (cached).
 
     ``kd`` is bounded by 1 V·s/m: with ``kd`` up to 100 the tuner finds A_m = 12.5 dB, φ_m = 45° with a loop
     that is unstable without its D term (conditionally stable), and the nonlinear joint under saturation
@@ -183,9 +194,14 @@ def tuned_pid(servo: ValveControlledServo | None = None) -> ServoController:
     return start.with_values(result.values)
 
 
+def tracking_response(servo: ValveControlledServo, controller: ServoController) -> TimeResponse:
+    """The nonlinear joint tracking :data:`REFERENCE` for :data:`TRACKING_DURATION` under ``controller``."""
+    return simulate(servo, controller, REFERENCE, TRACKING_DURATION, output_interval=1e-3)
+
+
 def tracking_error(servo: ValveControlledServo, controller: ServoController) -> float:
     """max|x − x_d| for t > 2 s tracking :data:`REFERENCE` on the nonlinear joint, m (digest §3's measure)."""
-    response = simulate(servo, controller, REFERENCE, TRACKING_DURATION, output_interval=1e-3)
+    response = tracking_response(servo, controller)
     late = response.time > 2.0
     return float(np.max(np.abs(response.output("position")[late] - response.reference[late])))
 
@@ -237,6 +253,50 @@ def comparisons() -> list[Comparison]:
     ]
     return rows
 
+
+# -- figures ---------------------------------------------------------------------------------------------
+def _open_loop_figure():
+    """The 2 V valve step from rest at mid-stroke: spool, velocity, travel and chamber pressures."""
+    from workbench.report.figures import Curve, Panel, panels_figure
+    servo = cylinder_joint()
+    times, states = open_loop_response(servo)
+    state = dict(zip(servo.state_names, states))
+    milliseconds = 1e3 * times
+    ends = [milliseconds[0], milliseconds[-1]]
+    steady = closed_form_velocity()
+    return panels_figure([
+        Panel("spool x_sv [mm]", [Curve("model", milliseconds, 1e3 * servo.valve.spool_stroke * state["spool"]),
+                                  Curve("K_v·u (Remark 3-1)", ends, [1e3 * K_V * STEP_VOLTAGE] * 2, ":")]),
+        Panel("joint velocity ẋ [mm/s]", [Curve("model", milliseconds, 1e3 * state["velocity"]),
+                                          Curve(f"closed form (3.9)–(3.12), {1e3 * steady:.2f} mm/s", ends,
+                                                [1e3 * steady] * 2, ":")]),
+        Panel("joint travel x − x(0) [mm]", [Curve("model", milliseconds, 1e3 * (state["position"] - STROKE / 2))]),
+        Panel("chamber pressure [MPa]", [Curve("P₁", milliseconds, 1e-6 * state["pressure_a"]),
+                                         Curve("P₂", milliseconds, 1e-6 * state["pressure_b"])]),
+    ], "time t [ms]")
+
+
+def _pid_figure():
+    """The nonlinear joint tracking 0.02·sin(πt) m under the tuned PID: position, error and valve input."""
+    from workbench.report.figures import Curve, Panel, panels_figure
+    servo = cylinder_joint()
+    response = tracking_response(servo, tuned_pid(servo))
+    position = response.output("position")
+    return panels_figure([
+        Panel("joint position x [mm]", [Curve("reference x_d", response.time, 1e3 * response.reference, ":"),
+                                        Curve("position x", response.time, 1e3 * position)]),
+        Panel("tracking error x − x_d [µm]", [Curve("PID", response.time, 1e6 * (position - response.reference))]),
+        Panel("valve input u [V]", [Curve("PID output (|u| ≤ 10 V)", response.time, response.output("current"))]),
+    ], "time t [s]")
+
+
+def figures() -> list:
+    return [
+        ("Joint simulated open loop: a 2 V valve step from rest at mid-stroke (valve with hysteresis and limits), "
+         "spool, velocity against the closed form, travel and chamber pressures", _open_loop_figure()),
+        ("Joint under the workbench's PID (CasADi-tuned, A_m ≥ 6 dB, φ_m ≥ 45°) tracking 0.02·sin(πt) m about "
+         "mid-stroke on the nonlinear model: reference and position, error and the valve input", _pid_figure()),
+    ]
 
 if __name__ == "__main__":
     for comparison in comparisons():

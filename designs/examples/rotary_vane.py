@@ -17,6 +17,7 @@ margins or step-response numbers (figures only); :func:`temperature_sweep` shows
 
 from __future__ import annotations
 
+import functools
 import math
 from dataclasses import replace
 from typing import NamedTuple
@@ -26,7 +27,7 @@ import numpy as np
 
 from workbench.analysis import analyse_plant_loop
 from workbench.analysis.references import Step
-from workbench.analysis.simulation import StepMetrics, simulate
+from workbench.analysis.simulation import StepMetrics, TimeResponse, simulate
 from workbench.controllers import PID, ServoController
 from workbench.plants import FourWayValve, MassLoad, SecondOrderValve
 from workbench.plants.fluid_properties import MIL_PRF_5606H_LIMIT
@@ -85,9 +86,10 @@ def loop_plant(temperature: float, angle: float = 0.0) -> control.StateSpace:
     return load_pressure_linearization(servo, null_point(servo, angle))
 
 
+@functools.lru_cache(maxsize=None)
 def tuned_pid() -> ServoController:
     """PID on the pot angle, tuned by the CasADi tuner for A_m ≥ 6 dB and φ_m ≥ 45° at −54, 40 and 135 °C
-    (largest loop gain), the current clamped at the valve's 10 mA."""
+    (largest loop gain), the current clamped at the valve's 10 mA (cached)."""
     start = ServoController(
         pid=PID(kp=3e-4, ki=3e-4, kd=1e-6, derivative_filter_time=1e-3,
                 bounds={"kp": (1e-5, 0.1), "ki": (1e-6, 1.0), "kd": (1e-9, 1e-3)}),
@@ -119,6 +121,8 @@ class TemperatureCase(NamedTuple):
         Static stiffness of the P part alone (ki = kd = 0), N·m/rad: the leakage's cost.
     step : StepMetrics or None
         Nonlinear response to a 1 V command step (half the 2 V p-p), from the null at 0°.
+    response : TimeResponse or None
+        That step's simulated response.
     """
 
     temperature: float
@@ -130,6 +134,7 @@ class TemperatureCase(NamedTuple):
     stable: bool
     proportional_stiffness: float
     step: StepMetrics | None
+    response: TimeResponse | None
 
 
 def temperature_case(temperature: float, controller: ServoController, step: bool = True) -> TemperatureCase:
@@ -140,7 +145,7 @@ def temperature_case(temperature: float, controller: ServoController, step: bool
     plant = load_pressure_linearization(servo, point)
     analysis = analyse_plant_loop(plant, controller)
     proportional = analyse_plant_loop(plant, ServoController(pid=PID(kp=controller.pid.kp)))
-    metrics = None
+    metrics = response = None
     if step:
         size = COMMAND_PEAK_TO_PEAK / 2 / POT_GAIN
         response = simulate(servo, controller, Step(size), STEP_DURATION, initial=point, output_interval=1e-3)
@@ -150,7 +155,7 @@ def temperature_case(temperature: float, controller: ServoController, step: bool
         model=ScaledVaneModel.of(servo),
         gain_margin_db=analysis.gain_margin.value_db, phase_margin_deg=analysis.phase_margin.value_deg,
         bandwidth=analysis.bandwidth, stable=analysis.stable,
-        proportional_stiffness=proportional.static_stiffness, step=metrics)
+        proportional_stiffness=proportional.static_stiffness, step=metrics, response=response)
 
 
 def temperature_sweep(controller: ServoController | None = None, step: bool = True) -> list[TemperatureCase]:
@@ -230,6 +235,104 @@ def comparisons() -> list[Comparison]:
                                MIL_PRF_5606H_LIMIT.kinematic_viscosity(temperature) * 1e6, "mm^2/s", tolerance=1e-9))
     return rows
 
+
+# -- figures ---------------------------------------------------------------------------------------------
+def sizing_curves(load_pressures: np.ndarray) -> dict[str, np.ndarray]:
+    """The §1.8 sizing relations over the load pressure P_L (Pa) at the reference temperature, SI.
+
+    Keys: ``inlet``, ``outlet`` (steady chamber pressures of the servo holding V_r·P_L, Pa),
+    ``outlet_paper`` (P_1 − P_L − P_R, Pa), ``flow_moog`` (rated 8 L/min at 70 bar, valve drop
+    P_s − P_R − P_L, m³/s), ``flow_inverted`` (8 L/min rated at P_s − P_R − P_L, valve at 70 bar, m³/s),
+    ``torque_inlet`` (V_r·P_1, N·m) and ``torque_load`` (V_r·P_L, N·m).
+    """
+    servo = channel().servo(REFERENCE_TEMPERATURE)
+    valve, area = servo.valve, servo.actuator.displacements[0]
+    points = [servo.operating_point(position=0.0, load_force=DISPLACEMENT * p) for p in load_pressures]
+    inlet = np.array([point.value(servo, "pressure_a") for point in points])
+    return {
+        "inlet": inlet, "outlet": np.array([point.value(servo, "pressure_b") for point in points]),
+        "outlet_paper": inlet - load_pressures - RETURN,
+        "flow_moog": np.array([valve.reference_flow(1.0, p, SUPPLY - RETURN) for p in load_pressures]),
+        "flow_inverted": np.array([replace(valve, rated_pressure_drop=SUPPLY - RETURN - p).reference_flow(
+            1.0, 0.0, valve.rated_pressure_drop) for p in load_pressures]),
+        "torque_inlet": area * inlet, "torque_load": area * load_pressures,
+    }
+
+
+def _sizing_figure():
+    """P_1, P_2, the rated-current flow and the torque against P_L, the paper's values at 70 bar marked."""
+    from workbench.report.figures import Curve, Panel, panels_figure
+    load = np.linspace(0.0, 140.0, 141) * BAR
+    curves = sizing_curves(load)
+    bar = load / BAR
+    at = [LOAD_PRESSURE / BAR]
+    return panels_figure([
+        Panel("chamber pressure [bar]", [
+            Curve("P_1, servo steady state (eq. 12)", bar, curves["inlet"] / BAR),
+            Curve("P_2, servo steady state (eq. 13)", bar, curves["outlet"] / BAR),
+            Curve("P_2 = P_1 − P_L − P_R (the paper's arithmetic)", bar, curves["outlet_paper"] / BAR, "--"),
+            Curve("paper: P_1 = 140, P_2 = 66.5 bar", at * 2, [PUBLISHED["inlet_bar"], PUBLISHED["outlet_bar"]],
+                  "o")]),
+        Panel("valve flow at 10 mA [L/min]", [
+            Curve("8 L/min at 70 bar, valve drop P_s − P_R − P_L (Moog rule)", bar, curves["flow_moog"] / LPM),
+            Curve("8 L/min at P_s − P_R − P_L, valve at 70 bar (inverted ratio)", bar,
+                  curves["flow_inverted"] / LPM, "--"),
+            Curve("paper: 5.7289 L/min", at, [PUBLISHED["flow_lpm"]], "o")]),
+        Panel("torque [N·m]", [
+            Curve("V_r·P_1 (the paper's torque)", bar, curves["torque_inlet"]),
+            Curve("V_r·P_L (net torque on the vanes)", bar, curves["torque_load"], "--"),
+            Curve("paper: 3.381 kgf·m", at, [PUBLISHED["torque_kgf_m"] * KGF], "o")]),
+    ], "load pressure P_L [bar]")
+
+
+def _margins_figure():
+    """Certified A_m and φ_m of the tuned PID loop over the service range, the design temperatures marked."""
+    from workbench.report.figures import Curve, Panel, panels_figure
+    controller = tuned_pid()
+    temperatures = np.linspace(TEMPERATURES[0], TEMPERATURES[-1], 28)
+    cases = [temperature_case(t, controller, step=False) for t in temperatures]
+    design = [temperature_case(t, controller, step=False) for t in DESIGN_TEMPERATURES]
+    limit = [temperatures[0], temperatures[-1]]
+    return panels_figure([
+        Panel("gain margin A_m [dB]", [
+            Curve("tuned PID", temperatures, [case.gain_margin_db for case in cases]),
+            Curve("tuning scenarios", DESIGN_TEMPERATURES, [case.gain_margin_db for case in design], "o"),
+            Curve(f"requirement {MARGINS[0]:g} dB", limit, [MARGINS[0]] * 2, ":")]),
+        Panel("phase margin φ_m [deg]", [
+            Curve("tuned PID", temperatures, [case.phase_margin_deg for case in cases]),
+            Curve("tuning scenarios", DESIGN_TEMPERATURES, [case.phase_margin_deg for case in design], "o"),
+            Curve(f"requirement {MARGINS[1]:g}°", limit, [MARGINS[1]] * 2, ":")]),
+    ], "oil temperature [°C]")
+
+
+def _steps_figure():
+    """Pot angle and valve current of the 1 V command step at every temperature of :data:`TEMPERATURES`."""
+    from workbench.report.figures import Curve, Panel, panels_figure
+    cases = temperature_sweep()
+    reference = np.degrees(next(c for c in cases if c.temperature == REFERENCE_TEMPERATURE).response.output("position"))
+    angles, deviations, currents = [], [], []
+    for case in cases:
+        response, label = case.response, f"{case.temperature:g} °C"
+        angle = np.degrees(response.output("position"))
+        angles.append(Curve(label, response.time, angle))
+        deviations.append(Curve(label, response.time, 1e3 * (angle - reference)))
+        currents.append(Curve(label, response.time, 1e3 * response.output("current")))
+    angles.append(Curve("command 1 V / K_pot", response.time, np.degrees(response.reference), ":"))
+    return panels_figure([Panel("shaft angle θ [deg]", angles),
+                          Panel(f"θ − θ({REFERENCE_TEMPERATURE:g} °C) [mdeg]", deviations),
+                          Panel("valve current i [mA]", currents)], "time t [s]")
+
+
+def figures() -> list:
+    return [
+        ("§1.8 valve sizing as the model computes it: chamber pressures, valve flow at the rated 10 mA (both readings "
+         "of the rating) and torque against the load pressure, the paper's values at P_L = 70 bar marked",
+         _sizing_figure()),
+        ("Certified gain and phase margins over temperature, −54 °C to +135 °C (MIL-PRF-5606H table viscosity), "
+         "of the PID tuned at −54, 40 and 135 °C", _margins_figure()),
+        ("Nonlinear step response over temperature: the 1 V command step (9.6°) of the PID loop with pot feedback "
+         "from −54 °C to +135 °C", _steps_figure()),
+    ]
 
 if __name__ == "__main__":
     for comparison in comparisons():

@@ -224,3 +224,38 @@ def test_critical_gain_is_where_the_loop_turns_unstable(example, servo, holding)
 def test_force_servo_invalid_parameters_raise(owner, name, value):
     with pytest.raises(ParameterError):
         owner(**{name: value})
+
+
+# -- flow-inversion force law (digest §1.7 [R]) ---------------------------------------------------------------
+@pytest.mark.parametrize("velocity, load_pressure", [(0.5, 5e6), (-0.3, 2e6)])
+def test_flow_inversion_opens_the_spool_for_the_displacement_flow(example, valve, velocity, load_pressure):
+    """With e_F = Ḟ_ref = 0 the law asks for Q_L = A·ẋ_p; the model's metering then delivers it within 1 %:
+    the law leaves out the clearance leak of the closed land, ≈ c/x_v·√(P_A/(P_s − P_A)) = 0.6 % here."""
+    law = example.FlowInversionForceLaw(valve=valve, piston_area=1.7671e-4, volume=3.5e-5, force_error_rate=100.0,
+                                        integral_gain=0.0)
+    current = law.current(0.0, 0.0, 0.0, load_pressure * law.piston_area, velocity)
+    ps = valve.supply_pressure
+    flow_a, _ = valve.port_flows(valve.ideal_spool_gain * current, (ps + load_pressure) / 2, (ps - load_pressure) / 2)
+    assert float(flow_a) == pytest.approx(law.piston_area * velocity, rel=1e-2)
+
+
+def test_flow_inversion_has_the_pi_proportional_gain_at_the_hold(example):
+    test = example.force_test()
+    held = test.servo.outputs(test.start.state, test.start.input)[0]
+    law = test.inversion
+    slope = (law.current(1e-3, 0.0, 0.0, held, 0.0) - law.current(-1e-3, 0.0, 0.0, held, 0.0)) / 2e-3
+    assert float(slope) == pytest.approx(test.gains[0], rel=1e-6)
+
+
+# -- report figures --------------------------------------------------------------------------------------------
+@pytest.fixture(scope="module")
+def figures(example):
+    return example.figures()
+
+
+def test_figures_have_the_required_captions_and_data(figures):
+    captions = [caption for caption, _ in figures]
+    for required in ("30 mA current step", "transmission line", "PI force control"):
+        assert any(required in caption for caption in captions), required
+    for caption, figure in figures:
+        assert any(axes.lines or axes.collections for axes in figure.axes), caption

@@ -117,3 +117,17 @@ def test_pid_tracks_the_sine_on_the_nonlinear_joint(example, controller):
     """max|e| for t > 2 s below 0.1 mm (5.0e-5 m measured) on the plant with hysteresis and limits."""
     error = example.tracking_error(example.cylinder_joint(), controller)
     assert math.isfinite(error) and error < 1e-4
+
+
+# -- report figures ----------------------------------------------------------------------------------------
+@pytest.fixture(scope="module")
+def figures(example):
+    return example.figures()
+
+
+def test_figures_have_the_required_captions_and_data(figures):
+    captions = [caption for caption, _ in figures]
+    for required in ("open loop", "PID"):
+        assert any(required in caption for caption in captions), required
+    for caption, figure in figures:
+        assert any(axes.lines or axes.collections for axes in figure.axes), caption

@@ -24,6 +24,9 @@ from workbench.specs.base import Evidence, Proxy, Spec
 #: |T|² at the −3 dB bandwidth, as :func:`workbench.analysis.frequency.bandwidth` measures it
 HALF_POWER = 10 ** (-6 / 20)
 
+#: phase crossovers with a gain margin this far above the limit are not pinned by the proxy, dB
+UNPINNED_EXCESS_DB = 60.0
+
 
 def _squared(pair):
     return pair[0] ** 2 + pair[1] ** 2
@@ -44,7 +47,10 @@ class GainMarginSpec(Spec):
 
     Proxy: at every phase crossover ω180 of the current design, a decision variable with
     ``Im L(jω180) = 0`` and ``−Re L(jω180)·10^(limit/20) ≤ 1`` (exact at the optimum).
-    Crossovers that appear during the solve are caught by the certificate and added on retry.
+    Crossovers that appear during the solve are caught by the certificate and added on retry;
+    so are crossings more than :data:`UNPINNED_EXCESS_DB` above the limit, which are left out:
+    the loop passes there through the origin or next to it (|L| → 0 at the imaginary-axis zeros of
+    acceleration feedback, say), where the normalised equality is ill-conditioned and no margin is at stake.
     """
 
     kind: ClassVar[str] = "gain_margin"
@@ -59,6 +65,8 @@ class GainMarginSpec(Spec):
         proxy = Proxy()
         factor = 10 ** (self.limit / 20)
         for crossover in phase_crossovers(evidence.analysis.loop.open_loop):
+            if crossover.value_db > self.limit + UNPINNED_EXCESS_DB:
+                continue
             w = ca.SX.sym("omega_180")
             real, imag = loop.open_loop_response(w)
             size = 10 ** (-crossover.value_db / 20)

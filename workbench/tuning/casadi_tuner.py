@@ -21,6 +21,7 @@ import numpy as np
 
 from workbench.specs.base import Proxy
 from workbench.tuning.problem import TuningProblem, TuningResult
+from workbench.tuning.gain_ray import BACK_OFF, margin_limited_factor, scales_linearly
 from workbench.tuning.nlp import NonlinearProgram, Solution
 from workbench.tuning.symbolic_loop import symbolic_loop
 
@@ -217,8 +218,9 @@ class CasadiTuner:
         starts = [start] + self._random_starts(problem, start)
         best, iterations, retries = None, 0, 0
         for initial in starts:
-            values, margin, previous, evidences = initial, self.initial_margin, math.inf, None
             loops = _Loops(problem, initial)
+            initial, evidences = self._on_gain_ray(problem, initial, loops)
+            values, margin, previous = initial, self.initial_margin, math.inf
             for _ in range(self.max_retries + 1):
                 built = self._build(problem, values, margin, elastic=False, evidences=evidences, loops=loops)
                 evidences = None
@@ -253,6 +255,34 @@ class CasadiTuner:
             values=dict(zip([p.name for p in parameters], map(float, values))), verdicts=verdicts,
             iterations=iterations, wall_time_s=time.perf_counter() - clock,
             objective=self._reported_objective(problem, objective), active_constraints=active, retries=retries)
+
+    def _on_gain_ray(self, problem: TuningProblem, start: np.ndarray, loops: _Loops):
+        """``start`` with its tunable gains scaled to the margin limits (:mod:`workbench.tuning.gain_ray`), and
+        the evidence at the returned start (``None`` where the first build is to compute it).
+
+        Only for the loop-gain objective with hard margin specs, when every tunable parameter is a
+        loop gain in every scenario, and only upwards (to at most the parameters' upper bounds).
+        """
+        limits = {spec.kind: spec.limit for spec in problem.specs if spec.hard}
+        margins = (limits.get("gain_margin"), limits.get("phase_margin"))
+        if problem.objective.kind != "loop_gain" or margins == (None, None) or problem.controller.sampled:
+            return start, None
+        parameters, tunable, _ = self._scaling(problem)
+        evidences = tuple(scenario.evidence(problem.controller.with_values(
+            {p.name: float(v) for p, v in zip(parameters, start)}), simulate_step=False)
+            for scenario in problem.scenarios)
+        probe = np.logspace(-1, 3, 5)
+        if not all(scales_linearly(loop, loops.symbol, start, tunable, probe) for loop in loops.loops):
+            return start, evidences
+        factor = BACK_OFF * min(margin_limited_factor(e.analysis.loop.open_loop, *margins) for e in evidences)
+        factor = min(factor, min(parameters[k].upper / start[k] for k in tunable if start[k] > 0))
+        if not math.isfinite(factor) or factor < 1.001:
+            # a start that violates the margins is left to the solver: scaled down, its crossovers would
+            # have to climb back a factor two per round
+            return start, evidences
+        scaled = np.array(start, dtype=float)
+        scaled[tunable] *= factor
+        return scaled, None
 
     def _solution_values(self, solution, built, parameters, tunable, logs) -> np.ndarray:
         z = solution.value(built.z)

@@ -1,0 +1,156 @@
+"""Closed-loop simulation of a controller written as a Python step function on the nonlinear servo.
+
+A receding-horizon controller (an MPC solving a QP or an NLP each sample) cannot be traced into
+one CasADi graph like the laws :func:`~workbench.analysis.simulation.simulate` rolls out, so here
+the sample loop runs in Python: at each sample ``t_k = k·Ts`` the controller reads the full plant
+state and the reference and returns a current, which is held (zero-order hold) while CVODES
+integrates the nonlinear servo over one sample, exactly as the sampled rollout of
+:mod:`workbench.analysis.simulation` does (same scaled states and tolerances). The load force is
+held per sample, as for a sampled controller there.
+"""
+
+from __future__ import annotations
+
+from dataclasses import dataclass
+from typing import Protocol
+
+import casadi as ca
+import numpy as np
+
+from workbench.analysis.references import Constant, Profile
+from workbench.analysis.simulation import TimeResponse
+from workbench.errors import ParameterError
+from workbench.plants.base import OperatingPoint
+from workbench.plants.servo import ValveControlledServo
+from workbench.plants.validation import require_positive
+
+OWNER = "simulate_receding_horizon"
+
+
+class StepResult(Protocol):
+    """What a step function returns: at least the valve current, A."""
+
+    current: float
+
+
+class SteppedController(Protocol):
+    """A sampled controller driven from Python, e.g. :class:`~workbench.controllers.mpc.LinearMPC`.
+
+    ``reset()`` forgets the memory of a previous run (previous current, estimates, warm start);
+    ``step(state, reference)`` reads the plant state (SI, ordered as the servo's ``state_names``)
+    and the position reference (m) and returns the current to hold over the next sample.
+    """
+
+    sample_time: float
+
+    def reset(self) -> None: ...
+
+    def step(self, state: np.ndarray, reference: float) -> StepResult: ...
+
+
+@dataclass(frozen=True)
+class RecedingHorizonResponse(TimeResponse):
+    """A :class:`~workbench.analysis.simulation.TimeResponse` plus what the controller returned each sample.
+
+    Attributes
+    ----------
+    steps : tuple
+        The controller's step result at every sample time (``len(time)`` entries; the last one,
+        at the final time, gives the current reported there and is never applied).
+    """
+
+    steps: tuple
+
+    @property
+    def solve_times(self) -> np.ndarray:
+        """The ``solve_time`` of each step result, s (NaN where a result has none)."""
+        return np.array([getattr(step, "solve_time", np.nan) for step in self.steps], dtype=float)
+
+
+def simulate_receding_horizon(
+    servo: ValveControlledServo,
+    controller: SteppedController,
+    reference: Profile,
+    duration: float,
+    *,
+    load_force: Profile = Constant(0.0),
+    initial: OperatingPoint | None = None,
+    rtol: float = 1e-8,
+    atol: float = 1e-10,
+) -> RecedingHorizonResponse:
+    """Simulate a step-function controller on the nonlinear ``servo`` for ``duration`` seconds.
+
+    Parameters
+    ----------
+    servo : ValveControlledServo
+        Its first input must be the valve current.
+    controller : SteppedController
+        Reset before the run, then stepped once per ``controller.sample_time``.
+    reference : profile
+        Position command, m, sampled at the sample times.
+    duration : float
+        s; the run has ``floor(duration/Ts)`` samples.
+    load_force : profile
+        External load force, N, held per sample.
+    initial : OperatingPoint, optional
+        Plant start; default the steady state at the reference's and the load's initial values.
+    rtol, atol : float
+        CVODES tolerances (``atol`` on the states scaled by ``servo.state_scale``).
+
+    Returns
+    -------
+    RecedingHorizonResponse
+        A ``TimeResponse`` (``step_metrics`` and ``output`` work as usual) with no controller
+        states, and the step results.
+
+    Examples
+    --------
+    A 10 mm step of the Appendix-1 servo under linear MPC:
+
+    >>> from workbench.analysis.references import Step
+    >>> from workbench.controllers.mpc import LinearMPC
+    >>> from workbench.plants import FourWayValve, SymmetricCylinder, MassLoad, Fluid, ValveControlledServo
+    >>> servo = ValveControlledServo(
+    ...     valve=FourWayValve(rated_flow=0.0015, rated_current=0.05, centre_leakage=1.2e-11),
+    ...     actuator=SymmetricCylinder(piston_area=0.002, stroke=1.0),
+    ...     load=MassLoad(mass=900.0), fluid=Fluid(bulk_modulus=1e9), supply_pressure=21e6)
+    >>> mpc = LinearMPC(servo, servo.operating_point(position=0.5))
+    >>> response = simulate_receding_horizon(servo, mpc, Step(0.01, initial=0.5), 0.5)
+    >>> abs(response.step_metrics(0.5, 0.51).steady_state_error) < 1e-6  # m
+    True
+    """
+    require_positive(OWNER, "duration", duration, "s")
+    if servo.input_names[0] != "current":
+        raise ParameterError("servo.amplifier_gain", servo.amplifier_gain, "None (the controller drives the current)",
+                             OWNER)
+    step = controller.sample_time
+    if step > duration:
+        raise ParameterError("sample_time", step, f"<= the duration {duration:g} s", OWNER)
+    if initial is None:
+        before = -1e-12  # just before t = 0, so a step at t = 0 starts from its initial value
+        initial = servo.operating_point(position=float(reference.value(before)),
+                                        load_force=float(load_force.value(before)))
+    count = int(np.floor(duration / step + 1e-9))
+    times = np.arange(count + 1) * step
+    scale = servo.state_scale
+    xs, u = ca.SX.sym("x", len(servo.state_names)), ca.SX.sym("u", 2)
+    hold = ca.integrator("hold", "cvodes", {"x": xs, "p": u, "ode": servo.function(xs * scale, u)[0] / scale},
+                         0.0, step, {"abstol": atol, "reltol": rtol, "max_num_steps": 100000})
+
+    controller.reset()
+    states, inputs, refs, results = [np.asarray(initial.state, dtype=float)], [], [], []
+    for k, time in enumerate(times):
+        state, target, force = states[-1], float(reference.value(time)), float(load_force.value(time))
+        result = controller.step(state, target)
+        results.append(result)
+        inputs.append((float(result.current), force))
+        refs.append(target)
+        if k < count:
+            scaled = hold(x0=state / scale, p=ca.DM(inputs[-1]))["xf"]
+            states.append(np.asarray(scaled).ravel() * scale)
+    states, inputs = np.array(states), np.array(inputs)
+    outputs = np.array([servo.outputs(x, ui) for x, ui in zip(states, inputs)])
+    return RecedingHorizonResponse(
+        time=times, states=states, controller_states=np.zeros((times.size, 0)), inputs=inputs, outputs=outputs,
+        reference=np.array(refs), state_names=servo.state_names, output_names=servo.output_names,
+        steps=tuple(results))
