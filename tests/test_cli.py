@@ -76,6 +76,20 @@ def test_low_leakage_variant_passes_with_exit_code_0(tmp_path):
     assert results["passed"] and all(s["passed"] for s in results["specs"] if s["hard"])
 
 
+def test_a_comparison_reaches_the_results_and_the_report(tmp_path):
+    """The acceleration-feedback design compares its tuned gains with BSMC and MPC on the nonlinear plant."""
+    design = ROOT / "designs" / "rydberg_appendix1_acceleration_feedback.toml"
+    assert main(["tune", str(design), "-o", str(tmp_path), "--quiet"]) == 0
+    results = json.loads((tmp_path / "results.json").read_text())
+    comparison = results["comparison"]
+    assert {c["name"] for c in comparison["cases"]} == {"sine", "trapezoid", "load_step"}
+    assert len(comparison["outcomes"]) == 3 * len(comparison["controllers"]) == 9
+    assert comparison["ratios"]["sine"]["backstepping sliding mode"] > 10
+    page = (tmp_path / "index.html").read_text()
+    assert "Controllers compared on the nonlinear plant" in page and "linear MPC (OSQP)" in page
+    assert page.count("<svg") == 4 + 3  # the design's figures and one per comparison case
+
+
 def test_json_flag_prints_the_results(tmp_path, capsys):
     main(["tune", str(APPENDIX), "-o", str(tmp_path), "--json", "--quiet"])
     printed = json.loads(capsys.readouterr().out)

@@ -112,6 +112,41 @@ class MonteCarloSettings:
     centre_leakage: tuple[float, float] | None = None
 
 
+#: [[comparison.controllers]] kinds: their scalar keys with units (pairs and integers are read apart)
+CONTENDER_KEYS = {
+    "backstepping_sliding_mode": {"k1": "1/s", "k2": "1/s", "k3": "1/s", "switching_gain": "N/s",
+                                  "boundary_layer": "N"},
+    "adaptive_backstepping_sliding_mode": {"k1": "1/s", "k2": "1/s", "k3": "1/s", "switching_gain": "N/s",
+                                           "boundary_layer": "N", "bulk_modulus_adaptation": "1/N^2",
+                                           "leakage_adaptation": "1/N^2"},
+    "linear_mpc": {"sample_time": "s", "position_weight": "", "current_weight": "", "current_rate_weight": "",
+                   "disturbance_gain": ""},
+}
+
+
+@dataclass(frozen=True)
+class ContenderSettings:
+    """One controller of a ``[comparison]``: its kind, label and settings in SI (see :data:`CONTENDER_KEYS`)."""
+
+    kind: str
+    name: str
+    values: dict
+
+
+@dataclass(frozen=True)
+class ComparisonSettings:
+    """``[comparison]``: the cases (SI; ``None`` leaves a case out) and the controllers set against the design's.
+
+    ``sine`` is (amplitude m, frequency Hz, duration s); ``trapezoid`` (distance m, velocity m/s,
+    acceleration m/s², corner smoothing s, duration s); ``load_step`` (force N, time s, duration s).
+    """
+
+    sine: tuple[float, float, float] | None
+    trapezoid: tuple[float, float, float, float, float] | None
+    load_step: tuple[float, float, float] | None
+    controllers: tuple[ContenderSettings, ...]
+
+
 @dataclass(frozen=True)
 class Design:
     """A parsed design file (or the same objects built by a design script)."""
@@ -132,6 +167,7 @@ class Design:
     tuner: TunerSettings = TunerSettings()
     monte_carlo: MonteCarloSettings | None = None
     published: tuple[PublishedValue, ...] = ()
+    comparison: ComparisonSettings | None = None
 
     def scenarios(self) -> tuple[Scenario, ...]:
         """One scenario per operating position (raises DesignFileError for an impossible operating point)."""
@@ -414,10 +450,13 @@ def parse_design(data: dict, source: str = "<design>", sha256: str = "") -> Desi
     monte_carlo_table = root.table("monte_carlo", None)
     monte_carlo = None if monte_carlo_table is None else _monte_carlo(monte_carlo_table)
     published = tuple(_published(t) for t in root.tables("published"))
+    comparison_table = root.table("comparison", None)
+    comparison = None if comparison_table is None else _comparison(comparison_table)
     root.done()
     design = Design(name=name, title=title, description=description, source=source, sha256=sha256, servo=servo,
                     sizing=sizing, controller=controller, specs=spec_list, positions=tuple(positions),
-                    tuner=tuner, monte_carlo=monte_carlo, published=published, **design_values)
+                    tuner=tuner, monte_carlo=monte_carlo, published=published, comparison=comparison,
+                    **design_values)
     if tuner.enabled and not any(p.tunable for p in controller.parameters):
         raise DesignFileError(f"{source}: tuner.enabled is true but no controller parameter has bounds; "
                               "give bounds = [low, high] or set tuner.enabled = false")
@@ -431,6 +470,52 @@ def _tuner(table: _Table) -> TunerSettings:
               "max_retries": table.integer("max_retries", 4)}
     table.done()
     return TunerSettings(**values)
+
+
+def _case(table: _Table | None, keys: tuple[tuple[str, str], ...]):
+    """The SI values of one comparison case table, every key required and positive; ``None`` if absent."""
+    if table is None:
+        return None
+    values = tuple(table.number(key, unit) for key, unit in keys)
+    table.done()
+    for (key, _), value in zip(keys, values):
+        if not value > 0:
+            raise table.error(key, f"must be > 0, got {value:g}")
+    return values
+
+
+def _contender(table: _Table) -> ContenderSettings:
+    kind = table.text("kind", CONTENDER_KEYS)
+    name = table.text("name", default=kind.replace("_", " "))
+    values = {key: table.number(key, unit, None) for key, unit in CONTENDER_KEYS[kind].items()}
+    if kind == "adaptive_backstepping_sliding_mode":
+        values["bulk_modulus_range"] = table.pair("bulk_modulus_range", "Pa")
+        values["leakage_range"] = table.pair("leakage_range", "", (0.5, 2.0))
+    if kind == "linear_mpc":
+        values["horizon"] = table.integer("horizon", 20, minimum=1)
+        values["pressure_limits"] = table.pair("pressure_limits", "Pa", None)
+        values["position_limits"] = table.pair("position_limits", "m", None)
+    if kind != "linear_mpc":
+        values["switching"] = table.text("switching", ("tanh", "saturation"), "tanh")
+    table.done()
+    return ContenderSettings(kind, name, {key: value for key, value in values.items() if value is not None})
+
+
+def _comparison(table: _Table) -> ComparisonSettings:
+    settings = ComparisonSettings(
+        sine=_case(table.table("sine", None), (("amplitude", "m"), ("frequency", "Hz"), ("duration", "s"))),
+        trapezoid=_case(table.table("trapezoid", None), (("distance", "m"), ("max_velocity", "m/s"),
+                                                         ("max_acceleration", "m/s^2"), ("smoothing", "s"),
+                                                         ("duration", "s"))),
+        load_step=_case(table.table("load_step", None), (("force", "N"), ("time", "s"), ("duration", "s"))),
+        controllers=tuple(_contender(t) for t in table.tables("controllers")))
+    table.done()
+    if (settings.sine, settings.trapezoid, settings.load_step) == (None, None, None):
+        raise table.error("sine", "give at least one case: [comparison.sine], .trapezoid or .load_step")
+    names = [c.name for c in settings.controllers]
+    if len(set(names)) != len(names):
+        raise table.error("controllers", f"names must be distinct, got {names}")
+    return settings
 
 
 def _monte_carlo(table: _Table) -> MonteCarloSettings:

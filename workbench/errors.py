@@ -43,6 +43,10 @@ class ConvergenceError(WorkbenchError, RuntimeError):
     """A numerical solve (equilibrium, root refinement) did not converge."""
 
 
+class MPCSolveError(ConvergenceError):
+    """An MPC problem has no solution (hard constraints infeasible) or its solver failed: no current is returned."""
+
+
 class ResultsError(WorkbenchError, ValueError):
     """A results dictionary (or results.json) does not follow the results schema."""
 

@@ -111,9 +111,27 @@ def reproduction(results: dict, design: Design) -> list[dict]:
             for p in design.published]
 
 
+def comparison_block(comparison) -> dict:
+    """The results' ``comparison``: cases, controllers (parameters, local margins), one row per controller and
+    case, the RMS-error ratio of the design's controller over each other, and the series of the figures."""
+    from workbench.analysis.comparison import comparison_series
+    baseline = comparison.contenders[0].name
+    return {
+        "baseline": baseline,
+        "cases": [{"name": c.name, "description": c.description, "duration_s": c.duration,
+                   "window_start_s": c.window_start} for c in comparison.cases],
+        "controllers": [{"name": c.name, "kind": c.kind, "parameters": c.parameters,
+                         "local_margins": comparison.margins[c.name]} for c in comparison.contenders],
+        "outcomes": [o.row() for o in comparison.outcomes],
+        "ratios": {case.name: {c.name: comparison.ratio(baseline, c.name, case.name)
+                               for c in comparison.contenders[1:]} for case in comparison.cases},
+        "series": comparison_series(comparison),
+    }
+
+
 def build_results(design: Design, controller, verdicts: tuple[Verdict, ...], scenarios: tuple[Scenario, ...],
                   analyses: list[LoopAnalysis], tuning: TuningResult | None,
-                  monte_carlo: MonteCarloResult | None, log: list[str]) -> dict:
+                  monte_carlo: MonteCarloResult | None, log: list[str], comparison=None) -> dict:
     """The results dictionary of one run (see ``workbench/report/schema.md``)."""
     nominal = scenarios[0]
     characteristics = dataclasses.asdict(design.servo.characteristics(nominal.point))
@@ -148,6 +166,7 @@ def build_results(design: Design, controller, verdicts: tuple[Verdict, ...], sce
         "series": series(design, scenarios, analyses, controller),
         "log": list(log),
         "provenance": provenance(design.sha256),
+        "comparison": None if comparison is None else comparison_block(comparison),
     }
     results["reproduction"] = reproduction(results, design)
     return results

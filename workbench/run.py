@@ -66,7 +66,14 @@ def run_design(design: Design, tune: bool, progress: Callable[[str], None] = lam
             log.append(f"Monte Carlo check stopped: {error}")
         else:
             log.append(f"Monte Carlo: {study.passed}/{study.draws} draws pass every hard spec")
+    comparison = None
+    if design.comparison is not None:
+        from workbench.comparison_run import run_comparison
+        progress(f"comparing {len(design.comparison.controllers)} controller(s) with the design on the nonlinear plant")
+        comparison = run_comparison(design, controller, problem.scenarios[0].point)
+        log.extend(f"comparison {o.case}: {o.contender} RMS error {o.rms_error:.3g} m, peak current "
+                   f"{o.peak_current:.3g} A" for o in comparison.outcomes)
     progress("simulating the nonlinear step response and assembling the results")
     failed = [f"{v.kind} @ {v.scenario}" for v in verdicts if v.hard and not v.passed]
     log.append("every hard spec certified met" if not failed else f"hard specs failed: {', '.join(failed)}")
-    return build_results(design, controller, verdicts, problem.scenarios, analyses, tuning, study, log)
+    return build_results(design, controller, verdicts, problem.scenarios, analyses, tuning, study, log, comparison)

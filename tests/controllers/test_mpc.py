@@ -16,7 +16,8 @@ from workbench.analysis.receding_horizon import RecedingHorizonResponse, simulat
 from workbench.analysis.references import Constant, Step
 from workbench.analysis.simulation import TimeResponse, simulate
 from workbench.controllers import PID, ServoController
-from workbench.controllers.mpc import LinearMPC, MPCLimits, MPCSettings, MPCSolveError, MPCWeights
+from workbench.controllers.mpc import LinearMPC, MPCLimits, MPCSettings, MPCWeights
+from workbench.errors import MPCSolveError
 from workbench.controllers.nonlinear_mpc import NMPCSettings, NonlinearMPC
 from workbench.errors import ParameterError
 from workbench.plants import (

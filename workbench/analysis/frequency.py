@@ -75,6 +75,10 @@ def continuous_poles_and_zeros(system: control.StateSpace) -> np.ndarray:
     return roots
 
 
+#: a "crossing" of the negative real axis this far inside the origin is the locus passing through a zero, dB
+ORIGIN_CROSSING_DB = 200.0
+
+
 def frequency_grid(system: control.StateSpace, low: float | None = None, high: float | None = None) -> np.ndarray:
     """Log grid covering every pole and zero of ``system`` by three decades either side (up to Nyquist if sampled)."""
     magnitudes = np.abs(continuous_poles_and_zeros(system))
@@ -114,11 +118,16 @@ def real_axis_crossings(loop: control.StateSpace) -> list[float]:
 
 @functools.lru_cache(maxsize=64)
 def phase_crossovers(loop: control.StateSpace) -> tuple[GainMargin, ...]:
-    """The margin at every phase crossover (∠L = −180° mod 360°)."""
+    """The margin at every phase crossover (∠L = −180° mod 360°).
+
+    A sign change of Im L where the locus passes through the origin (an imaginary-axis zero of L, as
+    acceleration feedback places, |L| below ``10^(−ORIGIN_CROSSING_DB/20)``) is no crossover: no finite
+    gain takes it to −1, so it sets no margin.
+    """
     margins = []
     for w in real_axis_crossings(loop):
         value = evaluate(loop, w)[0]
-        if value.real < 0:
+        if value.real < 0 and -20 * math.log10(abs(value)) < ORIGIN_CROSSING_DB:
             margins.append(GainMargin(-20 * math.log10(abs(value)), w))
     return tuple(margins)
 

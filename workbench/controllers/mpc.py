@@ -43,7 +43,7 @@ the sum of the constraint multipliers (Kerrigan & Maciejowski 2000, "Soft constr
 penalty functions in model predictive control", UKACC Control); the current limits stay hard. A
 step whose solution relaxes a state constraint names it in :attr:`MPCStep.softened`. With
 ``soft_constraints=False`` the slacks are fixed at zero and an infeasible problem raises
-:class:`MPCSolveError`.
+:class:`~workbench.errors.MPCSolveError`.
 
 Constraint back-off. The pressure constraints act on the linear prediction, which misses the
 √Δp flow law at large valve openings: on the Appendix-1 servo a 0.4 m step with the default
@@ -66,7 +66,7 @@ import osqp
 import scipy.linalg
 import scipy.sparse as sp
 
-from workbench.errors import ConvergenceError, ParameterError
+from workbench.errors import MPCSolveError, ParameterError
 from workbench.plants.base import OperatingPoint
 from workbench.plants.servo import ValveControlledServo
 from workbench.plants.validation import require_in_range, require_non_negative, require_positive
@@ -78,10 +78,6 @@ SLACK_TOLERANCE = 1e-2
 
 Ten times the default ``eps_abs``, so solver round-off is not reported as a relaxed constraint.
 """
-
-
-class MPCSolveError(ConvergenceError):
-    """The MPC problem has no solution (hard constraints infeasible) or the solver failed: no current is returned."""
 
 
 @dataclass(frozen=True)
@@ -136,7 +132,7 @@ class OSQPSettings:
         samples where a pressure constraint enters the plan (``polishing=True`` brings the median
         to 1e-10, not the worst case; tighter tolerances cost many ADMM iterations there).
     max_iter : int
-        Iteration limit; reaching it raises :class:`MPCSolveError`.
+        Iteration limit; reaching it raises :class:`~workbench.errors.MPCSolveError`.
     polishing : bool
         Refine the active set after ADMM (one extra factorisation per step).
     check_termination : int
@@ -613,7 +609,7 @@ class LinearMPC:
         self._solver.warm_start(x=primal, y=dual)
 
     def _require_inside(self, state: np.ndarray) -> None:
-        """Raise :class:`MPCSolveError` for a measured state outside a hard state limit."""
+        """Raise :class:`~workbench.errors.MPCSolveError` for a measured state outside a hard state limit."""
         for name, (low, high) in self.state_limits.items():
             value = state[self.model.state_names.index(name)]
             if not low <= value <= high:
@@ -621,5 +617,5 @@ class LinearMPC:
                                     f"[{low:g}, {high:g}] (soft_constraints=False); no current is returned")
 
 
-__all__ = ["Constraints", "DiscreteModel", "LinearMPC", "MPCLimits", "MPCSettings", "MPCSolveError", "MPCStep", "MPCWeights",
+__all__ = ["Constraints", "DiscreteModel", "LinearMPC", "MPCLimits", "MPCSettings", "MPCStep", "MPCWeights",
            "OSQPSettings"]

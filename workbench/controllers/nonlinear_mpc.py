@@ -23,7 +23,7 @@ The NLP is built once; each sample updates its parameters (measured state, refer
 current) and warm-starts from the previous primal and dual solution shifted by one sample. The
 solver is CasADi's ``sqpmethod`` with the ``qrqp`` active-set QP solver (both ship with the casadi
 wheel; exact Hessian) or IPOPT. The state constraints are hard: a failed solve raises
-:class:`~workbench.controllers.mpc.MPCSolveError`. No disturbance estimation: unlike the linear
+:class:`~workbench.errors.MPCSolveError`. No disturbance estimation: unlike the linear
 MPC this controller is not offset-free against an unknown load.
 """
 
@@ -36,9 +36,9 @@ import casadi as ca
 import numpy as np
 
 from workbench.controllers.mpc import (
-    Constraints, DiscreteModel, MPCLimits, MPCSolveError, MPCWeights, check_count, check_weights,
+    Constraints, DiscreteModel, MPCLimits, MPCWeights, check_count, check_weights,
 )
-from workbench.errors import ParameterError
+from workbench.errors import MPCSolveError, ParameterError
 from workbench.plants.base import OperatingPoint
 from workbench.plants.servo import ValveControlledServo
 from workbench.plants.validation import require_in_range, require_positive

@@ -312,6 +312,24 @@ def report_figures(results: Mapping) -> list[tuple[str, Figure]]:
     return figures
 
 
+def comparison_figures(results: Mapping) -> list[tuple[str, Figure]]:
+    """Position error and valve current of every compared controller, one figure per case (none without
+    a ``comparison`` block)."""
+    block = results.get("comparison")
+    if not block:
+        return []
+    figures = []
+    for case in block["cases"]:
+        series = block["series"][case["name"]]
+        time = series["time_s"]
+        errors = [Curve(name, time, data["error_mm"]) for name, data in series["controllers"].items()]
+        currents = [Curve(name, time, data["current_mA"]) for name, data in series["controllers"].items()]
+        figure = panels_figure([Panel("position error [mm]", errors), Panel("valve current [mA]", currents)],
+                               "time [s]")
+        figures.append((f"{case['name']}: {case['description']}", figure))
+    return figures
+
+
 def figure_svg(figure: Figure) -> str:
     """Inline SVG markup of ``figure``, without XML prolog, doctype or metadata, for an HTML page.
 

@@ -16,7 +16,7 @@ from markupsafe import Markup
 
 from workbench.errors import ResultsError
 from workbench.files import write_atomic
-from workbench.report.figures import figure_svg, report_figures
+from workbench.report.figures import comparison_figures, figure_svg, report_figures
 from workbench.report.formatting import format_percent, format_unit, format_value
 
 SCHEMA = "workbench.results/1"
@@ -27,7 +27,7 @@ REQUIRED_KEYS = ("design", "plant", "sizing", "controller", "loop", "specs", "pa
 SECTIONS = {
     "requirements": "Requirements", "plant": "Plant", "sizing": "Sizing derivation", "controller": "Controller",
     "loop": "Loop measures", "figures": "Figures", "scenarios": "Scenarios", "monte_carlo": "Monte Carlo",
-    "reproduction": "Published vs computed", "log": "Tuning and solver log", "provenance": "Provenance",
+    "comparison": "Controllers compared on the nonlinear plant", "reproduction": "Published vs computed", "log": "Tuning and solver log", "provenance": "Provenance",
 }
 
 #: results key -> (label, unit) for the loop measures and the plant characteristics
@@ -77,6 +77,7 @@ def _check(results: Mapping) -> None:
 def _sections(results: Mapping, figures: list) -> dict[str, str]:
     shown = {"sizing": results["sizing"] is not None, "figures": bool(figures), "scenarios": bool(results["scenarios"]),
              "monte_carlo": results["monte_carlo"] is not None, "reproduction": bool(results["reproduction"]),
+             "comparison": bool(results.get("comparison")),
              "log": results["tuning"] is not None or bool(results["log"])}
     return {key: title for key, title in SECTIONS.items() if shown.get(key, True)}
 
@@ -135,8 +136,9 @@ def render_html(results: Mapping) -> str:
     """
     _check(results)
     figures = [(caption, Markup(figure_svg(figure))) for caption, figure in report_figures(results)]
-    return render_page("template.html.j2", results=results, figures=figures, sections=_sections(results, figures),
-                       quantities=QUANTITIES)
+    compared = [(caption, Markup(figure_svg(figure))) for caption, figure in comparison_figures(results)]
+    return render_page("template.html.j2", results=results, figures=figures, comparison_figures=compared,
+                       sections=_sections(results, figures), quantities=QUANTITIES)
 
 
 def write_report(results: Mapping, directory: str | os.PathLike) -> Path:
