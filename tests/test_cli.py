@@ -82,9 +82,11 @@ def test_a_comparison_reaches_the_results_and_the_report(tmp_path):
     assert main(["tune", str(design), "-o", str(tmp_path), "--quiet"]) == 0
     results = json.loads((tmp_path / "results.json").read_text())
     comparison = results["comparison"]
-    assert {c["name"] for c in comparison["cases"]} == {"sine", "trapezoid", "load_step"}
-    assert len(comparison["outcomes"]) == 3 * len(comparison["controllers"]) == 9
-    assert comparison["ratios"]["sine"]["backstepping sliding mode"] > 10
+    nominal = [c["name"] for c in comparison["cases"] if not c["model_errors"]]
+    assert nominal == ["sine", "trapezoid", "load_step"] and len(comparison["cases"]) == 3 + 4  # ±30 % plants
+    assert len(comparison["outcomes"]) == len(comparison["cases"]) * len(comparison["controllers"])
+    assert all(ratio > 10 for case, ratios in comparison["ratios"].items() if case != "load_step"
+               for name, ratio in ratios.items() if name == "backstepping sliding mode")
     page = (tmp_path / "index.html").read_text()
     assert "Controllers compared on the nonlinear plant" in page and "linear MPC (OSQP)" in page
     assert page.count("<svg") == 4 + 3  # the design's figures and one per comparison case

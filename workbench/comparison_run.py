@@ -18,8 +18,9 @@ from workbench.plants.base import OperatingPoint
 DESIGN_LABEL = "design (tuned PID + feedback)"
 
 
-def cases(settings: ComparisonSettings, position: float) -> tuple[study.Case, ...]:
-    """The configured cases about the design's first scenario position."""
+def cases(settings: ComparisonSettings, position: float, servo) -> tuple[study.Case, ...]:
+    """The configured cases about the design's first scenario position, then the first motion case again on
+    the plant of each model error."""
     found = []
     if settings.sine is not None:
         amplitude, frequency, duration = settings.sine
@@ -29,6 +30,8 @@ def cases(settings: ComparisonSettings, position: float) -> tuple[study.Case, ..
     if settings.load_step is not None:
         force, at, duration = settings.load_step
         found.append(study.load_step_case(position, force, at, duration))
+    motion = next((case for case in found if case.name != "load_step"), found[0])
+    found += [study.on_plant_with_errors(motion, servo, bulk, leakage) for bulk, leakage in settings.model_errors]
     return tuple(found)
 
 
@@ -58,7 +61,7 @@ def run_comparison(design: Design, controller, point: OperatingPoint) -> study.C
         A controller setting the controller itself rejects, naming the design file and the controller.
     """
     settings = design.comparison
-    found = cases(settings, float(point.state[0]))
+    found = cases(settings, float(point.state[0]), design.servo)
     contenders = [study.fixed(DESIGN_LABEL, controller)]
     for k, entry in enumerate(settings.controllers):
         try:

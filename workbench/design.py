@@ -139,12 +139,15 @@ class ComparisonSettings:
 
     ``sine`` is (amplitude m, frequency Hz, duration s); ``trapezoid`` (distance m, velocity m/s,
     acceleration m/s², corner smoothing s, duration s); ``load_step`` (force N, time s, duration s).
+    ``model_errors`` are (bulk modulus, leakage) factors of the plant over the controllers' model: the
+    first motion case is run again on each such plant.
     """
 
     sine: tuple[float, float, float] | None
     trapezoid: tuple[float, float, float, float, float] | None
     load_step: tuple[float, float, float] | None
     controllers: tuple[ContenderSettings, ...]
+    model_errors: tuple[tuple[float, float], ...] = ()
 
 
 @dataclass(frozen=True)
@@ -509,6 +512,13 @@ def _comparison(table: _Table) -> ComparisonSettings:
                                                          ("duration", "s"))),
         load_step=_case(table.table("load_step", None), (("force", "N"), ("time", "s"), ("duration", "s"))),
         controllers=tuple(_contender(t) for t in table.tables("controllers")))
+    errors = table.raw("model_errors", [])
+    if not isinstance(errors, list) or not all(
+            isinstance(e, list) and len(e) == 2 and all(isinstance(v, (int, float)) and not isinstance(v, bool)
+                                                        and v > 0 for v in e) for e in errors):
+        raise table.error("model_errors", f"must be a list of [bulk modulus factor, leakage factor] pairs > 0, "
+                                          f"got {errors!r}")
+    settings = dataclasses.replace(settings, model_errors=tuple((float(b), float(l)) for b, l in errors))
     table.done()
     if (settings.sine, settings.trapezoid, settings.load_step) == (None, None, None):
         raise table.error("sine", "give at least one case: [comparison.sine], .trapezoid or .load_step")

@@ -119,7 +119,7 @@ def comparison_block(comparison) -> dict:
     return {
         "baseline": baseline,
         "cases": [{"name": c.name, "description": c.description, "duration_s": c.duration,
-                   "window_start_s": c.window_start} for c in comparison.cases],
+                   "window_start_s": c.window_start, "model_errors": c.plant is not None} for c in comparison.cases],
         "controllers": [{"name": c.name, "kind": c.kind, "parameters": c.parameters,
                          "local_margins": comparison.margins[c.name]} for c in comparison.contenders],
         "outcomes": [o.row() for o in comparison.outcomes],

@@ -16,6 +16,7 @@ import pytest
 
 from workbench.analysis import analyse_loop
 from workbench.analysis.references import Sine, TrapezoidalProfile
+from workbench.analysis.comparison import with_model_errors
 from workbench.analysis.simulation import TimeResponse, simulate
 from workbench.analysis.tracking import (
     SmoothedTrapezoidalProfile, simulate_tracking, tracking_metrics,
@@ -57,14 +58,6 @@ JOINT_PROFILES = {
 JOINT_DURATIONS = {"sine": 2.0, "trapezoid": 1.0}
 #: high gains: the unmodelled 600 rad/s valve with 1 % hysteresis must be overpowered
 JOINT_GAINS = dict(k1=300.0, k2=300.0, k3=1000.0, switching_gain=1e5, boundary_layer=50.0)
-
-
-def with_errors(servo, bulk_modulus: float, leakage: float):
-    """``servo`` with its bulk modulus and laminar leakage (valve centre and actuator) scaled."""
-    return dataclasses.replace(
-        servo, fluid=dataclasses.replace(servo.fluid, bulk_modulus=servo.fluid.bulk_modulus * bulk_modulus),
-        valve=dataclasses.replace(servo.valve, centre_leakage=servo.valve.centre_leakage * leakage),
-        actuator=dataclasses.replace(servo.actuator, internal_leakage=servo.actuator.internal_leakage * leakage))
 
 
 def bsmc(reference, model=SERVO, **changes):
@@ -147,7 +140,7 @@ def test_bsmc_tracks_the_trapezoid_on_appendix1():
 def test_bsmc_keeps_tracking_with_30_percent_model_errors(name, bulk_modulus, leakage):
     """±30 % in βe and leakage: measured RMS 3.0–3.2e-5 m (sine after 0.5 s), 2.1–2.3e-5 m (trapezoid), max ≤ 6.1e-5 m;
     limits 5e-5 m RMS and 1e-4 m max."""
-    plant = with_errors(SERVO, bulk_modulus, leakage)
+    plant = with_model_errors(SERVO, bulk_modulus, leakage)
     metrics = track(plant, bsmc(PROFILES[name]), DURATIONS[name], start=0.5 if name == "sine" else 0.0)
     assert metrics.rms_error < 5e-5 and metrics.max_error < 1e-4
 
@@ -171,7 +164,7 @@ def test_bsmc_beats_pid_with_acceleration_feedback_on_appendix1(baseline_errors,
 @pytest.mark.parametrize("name", ["sine", "trapezoid"])
 def test_bsmc_beats_pid_with_acceleration_feedback_under_model_error(baseline_errors, name):
     """With βe +30 % and leakage −30 % in the plant the ratio stays ≥ 25 (measured 31 sine, 41 trapezoid)."""
-    metrics = track(with_errors(SERVO, 1.3, 0.7), bsmc(PROFILES[name]), DURATIONS[name])
+    metrics = track(with_model_errors(SERVO, 1.3, 0.7), bsmc(PROFILES[name]), DURATIONS[name])
     assert baseline_errors[name].rms_error / metrics.rms_error >= 25.0
 
 
@@ -196,7 +189,7 @@ def test_bsmc_tracks_on_the_manipulator_joint(joint, name):
 def test_bsmc_keeps_tracking_on_the_joint_with_30_percent_model_errors(joint, bulk_modulus, leakage):
     """Sine, ±30 % βe and C_leak: measured RMS 1.12–1.13e-5 m, max ≤ 2.2e-5 m; limits 2e-5, 5e-5 m."""
     controller = BacksteppingSlidingMode(model=joint, reference=JOINT_PROFILES["sine"], **JOINT_GAINS)
-    metrics = track(with_errors(joint, bulk_modulus, leakage), controller, JOINT_DURATIONS["sine"])
+    metrics = track(with_model_errors(joint, bulk_modulus, leakage), controller, JOINT_DURATIONS["sine"])
     assert metrics.rms_error < 2e-5 and metrics.max_error < 5e-5
 
 
@@ -223,7 +216,7 @@ def adaptive(reference=SINE, **changes):
 @pytest.fixture(scope="module", params=[(1.3, 0.7), (0.7, 1.3)], ids=["stiff-tight", "soft-leaky"])
 def adaptive_run(request):
     bulk_modulus, leakage = request.param
-    plant = with_errors(SERVO, bulk_modulus, leakage)
+    plant = with_model_errors(SERVO, bulk_modulus, leakage)
     controller = adaptive()
     response = simulate_tracking(plant, controller, 4.0, output_interval=1e-3)
     return request.param, controller, response
@@ -252,7 +245,7 @@ def test_adaptive_estimates_converge_to_the_plant(adaptive_run):
 def test_adaptive_tracks_no_worse_than_the_fixed_bsmc(adaptive_run):
     """30 % model error, RMS after 1 s: measured 2.7e-6 (adaptive) vs 3.0e-5 m (fixed), and 1.3e-6 vs 3.2e-5 m."""
     (bulk_modulus, leakage), controller, response = adaptive_run
-    fixed = track(with_errors(SERVO, bulk_modulus, leakage), bsmc(SINE), 4.0, start=1.0)
+    fixed = track(with_model_errors(SERVO, bulk_modulus, leakage), bsmc(SINE), 4.0, start=1.0)
     assert tracking_metrics(response, start=1.0).rms_error <= fixed.rms_error
 
 

@@ -24,6 +24,7 @@ def test_the_shipped_comparison_parses_in_si():
     settings = parse_design(DATA, "x.toml").comparison
     assert settings.sine == pytest.approx((0.05, 1.0, 2.0))            # "50 mm", "1 Hz", "2 s"
     assert settings.load_step == pytest.approx((5e3, 0.2, 1.0))
+    assert settings.model_errors == ((1.3, 1.3), (1.3, 0.7), (0.7, 1.3), (0.7, 0.7))
     bsmc, mpc = settings.controllers
     assert bsmc.kind == "backstepping_sliding_mode" and bsmc.values["k3"] == 200.0
     assert mpc.values["pressure_limits"] == (1e6, 20e6) and mpc.values["horizon"] == 20
@@ -34,6 +35,8 @@ def test_the_shipped_comparison_parses_in_si():
     ({"sine": {"amplitude": "-5 mm", "frequency": "1 Hz", "duration": "1 s"}}, "comparison.sine.amplitude: must be > 0"),
     ({"sine": {"amplitude": "5 kg", "frequency": "1 Hz", "duration": "1 s"}}, "comparison.sine.amplitude"),
     ({"controllers": [{"kind": "fuzzy_logic"}]}, "comparison.controllers[0].kind"),
+    ({"model_errors": [[1.3]]}, "comparison.model_errors: must be a list of"),
+    ({"model_errors": [[1.3, -0.7]]}, "comparison.model_errors"),
     ({"controllers": [{"kind": "linear_mpc", "horizon": 0}]}, "comparison.controllers[0].horizon"),
     ({"controllers": [{"kind": "linear_mpc", "name": "a"}, {"kind": "linear_mpc", "name": "a"}]}, "distinct"),
     ({"controllers": [{"kind": "backstepping_sliding_mode", "k1": "1 1/s", "gain": 2}]},
@@ -71,7 +74,7 @@ def test_the_backstepping_law_beats_the_design_and_mpc_keeps_its_limits():
     over 10× better in RMS; the MPC's current stays within ±50 mA and its pressures inside (0, ps)."""
     design = parse_design(DATA, "x.toml")
     comparison = run_comparison(design, design.controller, design.scenarios()[0].point)
-    for case in ("sine", "trapezoid"):
+    for case in (c.name for c in comparison.cases if c.name != "load_step"):  # with the ±30 % plants
         assert comparison.ratio(DESIGN_LABEL, "backstepping sliding mode", case) > 10
     for outcome in (o for o in comparison.outcomes if o.contender == "linear MPC (OSQP)"):
         assert outcome.peak_current <= 0.05 + 1e-9

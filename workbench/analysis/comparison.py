@@ -52,6 +52,25 @@ class Case:
     load_force: object
     duration: float
     window_start: float = 0.0
+    plant: ValveControlledServo | None = None
+
+
+def with_model_errors(servo: ValveControlledServo, bulk_modulus: float, leakage: float) -> ValveControlledServo:
+    """``servo`` with its bulk modulus and its laminar leakage (valve centre and actuator internal and external)
+    scaled by these factors: the plant a controller designed on the nominal ``servo`` meets."""
+    actuator = servo.actuator
+    return replace(
+        servo, fluid=replace(servo.fluid, bulk_modulus=servo.fluid.bulk_modulus * bulk_modulus),
+        valve=replace(servo.valve, centre_leakage=servo.valve.centre_leakage * leakage),
+        actuator=replace(actuator, internal_leakage=actuator.internal_leakage * leakage,
+                         external_leakage=actuator.external_leakage * leakage))
+
+
+def on_plant_with_errors(case: Case, servo: ValveControlledServo, bulk_modulus: float, leakage: float) -> Case:
+    """``case`` run on :func:`with_model_errors` of ``servo`` (the controllers keep their nominal models)."""
+    label = f"βe ×{bulk_modulus:g}, leakage ×{leakage:g}"
+    return replace(case, name=f"{case.name}, {label}", description=f"{case.description}; plant {label}",
+                   plant=with_model_errors(servo, bulk_modulus, leakage))
 
 
 def sine_case(position: float, amplitude: float, frequency_hz: float, duration: float) -> Case:
@@ -167,6 +186,7 @@ class Outcome:
 def run(servo: ValveControlledServo, contender: Contender, case: Case) -> Outcome:
     """Simulate ``contender`` in ``case`` on the nonlinear ``servo`` and measure it."""
     controller = contender.build(case)
+    servo = case.plant or servo
     start = clock.perf_counter()
     if contender.stepped:
         response = simulate_receding_horizon(servo, controller, case.reference, case.duration,

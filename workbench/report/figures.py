@@ -313,13 +313,13 @@ def report_figures(results: Mapping) -> list[tuple[str, Figure]]:
 
 
 def comparison_figures(results: Mapping) -> list[tuple[str, Figure]]:
-    """Position error and valve current of every compared controller, one figure per case (none without
-    a ``comparison`` block)."""
+    """Position error and valve current of every compared controller, one figure per case on the nominal plant
+    (the model-error cases are in the table only; none without a ``comparison`` block)."""
     block = results.get("comparison")
     if not block:
         return []
     figures = []
-    for case in block["cases"]:
+    for case in (c for c in block["cases"] if not c["model_errors"]):
         series = block["series"][case["name"]]
         time = series["time_s"]
         errors = [Curve(name, time, data["error_mm"]) for name, data in series["controllers"].items()]
