@@ -77,7 +77,8 @@ def test_low_leakage_variant_passes_with_exit_code_0(tmp_path):
 
 
 def test_a_comparison_reaches_the_results_and_the_report(tmp_path):
-    """The acceleration-feedback design compares its tuned gains with BSMC and MPC on the nonlinear plant."""
+    """The acceleration-feedback design compares its tuned gains with BSMC, linear and nonlinear MPC on the
+    nonlinear plant; the nonlinear MPC's current and pressures stay inside their limits."""
     design = ROOT / "designs" / "rydberg_appendix1_acceleration_feedback.toml"
     assert main(["tune", str(design), "-o", str(tmp_path), "--quiet"]) == 0
     results = json.loads((tmp_path / "results.json").read_text())
@@ -87,6 +88,8 @@ def test_a_comparison_reaches_the_results_and_the_report(tmp_path):
     assert len(comparison["outcomes"]) == len(comparison["cases"]) * len(comparison["controllers"])
     assert all(ratio > 10 for case, ratios in comparison["ratios"].items() if case != "load_step"
                for name, ratio in ratios.items() if name == "backstepping sliding mode")
+    for row in (r for r in comparison["outcomes"] if r["controller"].startswith("nonlinear MPC")):
+        assert row["peak_current_A"] <= 0.05 + 1e-9 and 0 < row["min_pressure_Pa"] < row["max_pressure_Pa"] < 21e6
     page = (tmp_path / "index.html").read_text()
     assert "Controllers compared on the nonlinear plant" in page and "linear MPC (OSQP)" in page
     assert page.count("<svg") == 4 + 3  # the design's figures and one per comparison case

@@ -9,6 +9,7 @@ from __future__ import annotations
 from workbench.analysis import comparison as study
 from workbench.controllers import (
     AdaptiveBacksteppingSlidingMode, BacksteppingSlidingMode, LinearMPC, MPCLimits, MPCSettings, MPCWeights,
+    NMPCSettings, NonlinearMPC,
 )
 from workbench.design import ComparisonSettings, ContenderSettings, Design
 from workbench.errors import DesignFileError, WorkbenchError
@@ -38,13 +39,14 @@ def cases(settings: ComparisonSettings, position: float, servo) -> tuple[study.C
 def contender(design: Design, entry: ContenderSettings, point: OperatingPoint, first: study.Case) -> study.Contender:
     """One configured controller on the design's servo (its model is the design's nominal servo)."""
     values = dict(entry.values)
-    if entry.kind == "linear_mpc":
+    if entry.kind.endswith("_mpc"):
         weights = MPCWeights(**{key: values.pop(f"{key}_weight") for key in ("position", "current", "current_rate")
                                 if f"{key}_weight" in values})
         limits = MPCLimits(pressure=values.pop("pressure_limits", None), position=values.pop("position_limits", None))
-        settings = MPCSettings(weights=weights, limits=limits, **values)
-        LinearMPC(design.servo, point, settings)  # bad settings fail here, with the design file named
-        return study.stepped(entry.name, "LinearMPC", lambda: LinearMPC(design.servo, point, settings),
+        cls, settings_cls = (LinearMPC, MPCSettings) if entry.kind == "linear_mpc" else (NonlinearMPC, NMPCSettings)
+        settings = settings_cls(weights=weights, limits=limits, **values)
+        cls(design.servo, point, settings)  # bad settings fail here, with the design file named
+        return study.stepped(entry.name, cls.__name__, lambda: cls(design.servo, point, settings),
                              {"sample_time": settings.sample_time, "horizon": settings.horizon,
                               "weights": vars(weights), "pressure_limits": limits.pressure,
                               "position_limits": limits.position})

@@ -121,6 +121,7 @@ CONTENDER_KEYS = {
                                            "leakage_adaptation": "1/N^2"},
     "linear_mpc": {"sample_time": "s", "position_weight": "", "current_weight": "", "current_rate_weight": "",
                    "disturbance_gain": ""},
+    "nonlinear_mpc": {"sample_time": "s", "position_weight": "", "current_weight": "", "current_rate_weight": ""},
 }
 
 
@@ -494,11 +495,13 @@ def _contender(table: _Table) -> ContenderSettings:
     if kind == "adaptive_backstepping_sliding_mode":
         values["bulk_modulus_range"] = table.pair("bulk_modulus_range", "Pa")
         values["leakage_range"] = table.pair("leakage_range", "", (0.5, 2.0))
-    if kind == "linear_mpc":
+    if kind.endswith("_mpc"):
         values["horizon"] = table.integer("horizon", 20, minimum=1)
         values["pressure_limits"] = table.pair("pressure_limits", "Pa", None)
         values["position_limits"] = table.pair("position_limits", "m", None)
-    if kind != "linear_mpc":
+    if kind == "nonlinear_mpc":
+        values["substeps"] = table.integer("substeps", 4, minimum=1)
+    if not kind.endswith("_mpc"):
         values["switching"] = table.text("switching", ("tanh", "saturation"), "tanh")
     table.done()
     return ContenderSettings(kind, name, {key: value for key, value in values.items() if value is not None})

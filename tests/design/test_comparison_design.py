@@ -25,9 +25,10 @@ def test_the_shipped_comparison_parses_in_si():
     assert settings.sine == pytest.approx((0.05, 1.0, 2.0))            # "50 mm", "1 Hz", "2 s"
     assert settings.load_step == pytest.approx((5e3, 0.2, 1.0))
     assert settings.model_errors == ((1.3, 1.3), (1.3, 0.7), (0.7, 1.3), (0.7, 0.7))
-    bsmc, mpc = settings.controllers
+    bsmc, mpc, nmpc = settings.controllers
     assert bsmc.kind == "backstepping_sliding_mode" and bsmc.values["k3"] == 200.0
     assert mpc.values["pressure_limits"] == (1e6, 20e6) and mpc.values["horizon"] == 20
+    assert nmpc.values["sample_time"] == 5e-3 and nmpc.values["substeps"] == 4
 
 
 @pytest.mark.parametrize("changes, message", [
@@ -59,6 +60,7 @@ def test_a_comparison_needs_a_case():
     ({"kind": "backstepping_sliding_mode", "k1": "-1 1/s", "k2": "1 1/s", "k3": "1 1/s",
       "switching_gain": "0 N/s", "boundary_layer": "1 N"}, "k1"),
     ({"kind": "linear_mpc", "pressure_limits": ["20 MPa", "1 MPa"]}, "pressure"),
+    ({"kind": "nonlinear_mpc", "sample_time": "-5 ms"}, "sample_time"),
 ])
 def test_a_controller_that_rejects_its_settings_names_the_file_and_the_entry(controller, message):
     design = parse_design(with_comparison(controllers=[controller]), "bad.toml")
@@ -70,9 +72,10 @@ def test_a_controller_that_rejects_its_settings_names_the_file_and_the_entry(con
 
 
 def test_the_backstepping_law_beats_the_design_and_mpc_keeps_its_limits():
-    """Shipped comparison with the design's starting gains (kp 0.2 A/m): BSMC tracks the sine and the trapezoid
-    over 10× better in RMS; the MPC's current stays within ±50 mA and its pressures inside (0, ps)."""
-    design = parse_design(DATA, "x.toml")
+    """Shipped comparison (without the slower nonlinear MPC) with the design's starting gains (kp 0.2 A/m):
+    BSMC tracks the sine and the trapezoid over 10× better in RMS; the MPC's current stays within ±50 mA and
+    its pressures inside (0, ps)."""
+    design = parse_design(with_comparison(controllers=DATA["comparison"]["controllers"][:2]), "x.toml")
     comparison = run_comparison(design, design.controller, design.scenarios()[0].point)
     for case in (c.name for c in comparison.cases if c.name != "load_step"):  # with the ±30 % plants
         assert comparison.ratio(DESIGN_LABEL, "backstepping sliding mode", case) > 10
