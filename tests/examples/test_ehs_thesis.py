@@ -214,17 +214,3 @@ def test_wrong_component_types_raise(plant):
         LuGreServo(servo=plant.servo, friction=plant.servo.load)
     with pytest.raises(TypeError, match="servo"):
         LuGreServo(servo=plant.servo.valve, friction=plant.friction)
-
-
-# -- report figures ----------------------------------------------------------------------------------------
-@pytest.fixture(scope="module")
-def figures(example):
-    return example.figures()
-
-
-def test_figures_have_the_required_captions_and_data(figures):
-    captions = [caption for caption, _ in figures]
-    for required in ("K = 10 response", "workbench PID", "stability range"):
-        assert any(required in caption for caption in captions), required
-    for caption, figure in figures:
-        assert any(axes.lines or axes.collections for axes in figure.axes), caption

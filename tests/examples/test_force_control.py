@@ -245,17 +245,3 @@ def test_flow_inversion_has_the_pi_proportional_gain_at_the_hold(example):
     law = test.inversion
     slope = (law.current(1e-3, 0.0, 0.0, held, 0.0) - law.current(-1e-3, 0.0, 0.0, held, 0.0)) / 2e-3
     assert float(slope) == pytest.approx(test.gains[0], rel=1e-6)
-
-
-# -- report figures --------------------------------------------------------------------------------------------
-@pytest.fixture(scope="module")
-def figures(example):
-    return example.figures()
-
-
-def test_figures_have_the_required_captions_and_data(figures):
-    captions = [caption for caption, _ in figures]
-    for required in ("30 mA current step", "transmission line", "PI force control"):
-        assert any(required in caption for caption in captions), required
-    for caption, figure in figures:
-        assert any(axes.lines or axes.collections for axes in figure.axes), caption

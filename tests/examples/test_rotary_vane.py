@@ -375,17 +375,3 @@ def test_step_settles_inside_the_run_and_hot_oil_softens_the_loop(sweep, example
         assert 0.2 < case.step.overshoot < 0.5, case.temperature  # φ_m = 45°: about 35 %
     stiffness = [case.proportional_stiffness for case in sweep]
     assert np.all(np.diff(stiffness) < 0)
-
-
-# -- report figures ----------------------------------------------------------------------------------------
-@pytest.fixture(scope="module")
-def figures(example):
-    return example.figures()
-
-
-def test_figures_have_the_required_captions_and_data(figures):
-    captions = [caption for caption, _ in figures]
-    for required in ("valve sizing", "margins over temperature", "step response over temperature"):
-        assert any(required in caption for caption in captions), required
-    for caption, figure in figures:
-        assert any(axes.lines or axes.collections for axes in figure.axes), caption

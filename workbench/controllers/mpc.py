@@ -66,6 +66,7 @@ import osqp
 import scipy.linalg
 import scipy.sparse as sp
 
+from workbench.controllers.state_feedback import LinearModel
 from workbench.errors import MPCSolveError, ParameterError
 from workbench.plants.base import OperatingPoint
 from workbench.plants.servo import ValveControlledServo
@@ -243,16 +244,17 @@ class DiscreteModel:
 
     @classmethod
     def of(cls, servo: ValveControlledServo, point: OperatingPoint, sample_time: float) -> "DiscreteModel":
-        """Linearize ``servo`` at ``point``, scale and discretise (exact matrix exponential)."""
-        plant = servo.linearize(point)
-        scale, current = np.asarray(servo.state_scale, dtype=float), float(servo.valve.rated_current)
+        """The continuous :class:`~workbench.controllers.state_feedback.LinearModel` of ``servo`` at ``point``,
+        scaled (rated current for the input) and discretised (exact matrix exponential)."""
+        linear = LinearModel.of(servo, point)
+        scale, current = linear.state_scale, float(servo.valve.rated_current)
         n = scale.size
         block = np.zeros((n + 1, n + 1))
-        block[:n, :n] = np.asarray(plant.A, dtype=float) * scale[None, :] / scale[:, None]
-        block[:n, n] = np.asarray(plant.B, dtype=float)[:, 0] * current / scale
+        block[:n, :n] = linear.state_matrix * scale[None, :] / scale[:, None]
+        block[:n, n] = linear.input_matrix * current / scale
         zoh = scipy.linalg.expm(block * sample_time)
-        return cls(tuple(servo.state_names), zoh[:n, :n], zoh[:n, n], np.array(point.state, dtype=float),
-                   float(point.input[0]), scale, current, sample_time)
+        return cls(linear.state_names, zoh[:n, :n], zoh[:n, n], np.array(linear.operating_state),
+                   linear.operating_current, scale, current, sample_time)
 
     @property
     def position_index(self) -> int:
