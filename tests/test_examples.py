@@ -20,7 +20,7 @@ REQUIRED_FIGURES = {
     "ehs_thesis": ("K = 10 response", "workbench PID", "stability range"),
     "force_control": ("30 mA current step", "transmission line", "PI force control"),
     "rotary_vane": ("valve sizing", "margins over temperature", "step response over temperature"),
-    "manipulator_joint": ("open loop", "PID"),
+    "manipulator_joint": ("open loop", "PID", "BSMC"),
 }
 
 

@@ -1,13 +1,19 @@
-"""The n-DOF manipulator chapter: one valve-controlled joint, open loop and under the workbench's PID.
+"""The n-DOF manipulator chapter: one valve-controlled joint, open loop, under the workbench's PID and under BSMC.
 
 Digest: ``../shared/reference/manipulator_bsmc.md``. The chapter (thesis ch. 3 §3.3.2) gives the joint
-model (3.8)–(3.15) but **no numbers at all** (digest §0, §2), so no row here has a printed value to
-match: the rows check the chapter's structural statements and the digest's reconstructed §1.6 forms on
-the model (``Comparison.claim``). The numbers of digest §3 are BSMC results on an illustrative plant
-(EHS thesis Table 3.1 plus stated assumptions); they are not comparable with a PID and are not rows.
-The joint is that illustrative plant, :class:`ValveControlledServo` with the chapter's valve dynamics
+model (3.8)–(3.15) but **no numbers at all** (digest §0, §2): the rows check the chapter's structural
+statements and the digest's reconstructed §1.6 forms on the model (``Comparison.claim``). The numbers of
+digest §3 are the digest's own BSMC runs on an illustrative plant (EHS thesis Table 3.1 plus stated
+assumptions, static valve): the workbench's
+:class:`~workbench.controllers.sliding_mode.BacksteppingSlidingMode` repeats them as plain rows. The
+joint is that illustrative plant, :class:`ValveControlledServo` with the chapter's valve dynamics
 (:class:`~workbench.plants.manipulator_joint.HystereticSecondOrderValve`); the valve input ``u`` is the
 workbench's "current" input in volts (rated at ``U_MAX``, ``x_sv = K_v·u``).
+
+Issue 7's BSMC rows: on the joint with the valve dynamics unmodelled by the controller, BSMC (gains from
+:class:`~workbench.tuning.rollout_tuner.RolloutTuner` on the nonlinear rollout, certified by CVODES)
+tracks a sine and a smoothed trapezoid, keeps tracking with ±30 % error in bulk modulus and leakage,
+and beats the CasADi-tuned PID in RMS tracking error; the measured errors and ratios are in the notes.
 
 Run ``workbench reproduce manipulator_joint`` or ``python designs/examples/manipulator_joint.py``.
 """
@@ -22,9 +28,11 @@ import casadi as ca
 import numpy as np
 
 from workbench.analysis import analyse_plant_loop
-from workbench.analysis.references import Sine
+from workbench.analysis.references import Constant, Sine, TrapezoidalProfile
 from workbench.analysis.simulation import TimeResponse, simulate
+from workbench.analysis.tracking import SmoothedTrapezoidalProfile, simulate_tracking, tracking_metrics
 from workbench.controllers import PID, ServoController
+from workbench.controllers.sliding_mode import BacksteppingSlidingMode
 from workbench.plants import (
     AsymmetricCylinder, Fluid, FourWayValve, MassLoad, StaticValve, SymmetricCylinder, ValveControlledServo,
 )
@@ -32,6 +40,7 @@ from workbench.plants.manipulator_joint import HystereticSecondOrderValve, Swept
 from workbench.reproduction import Comparison
 from workbench.specs import GainMarginSpec, PhaseMarginSpec
 from workbench.tuning import CasadiTuner, Scenario, TuningProblem
+from workbench.tuning.rollout_tuner import RolloutResult, RolloutTuner
 
 # digest §3: the illustrative plant (EHS thesis Table 3.1 and the digest's assumptions)
 MASS, DAMPING, AREA = 9.0, 2000.0, 654e-6       # m kg, B N·s/m, A m²
@@ -58,6 +67,32 @@ TRACKING_DURATION = 4.0                         # s
 MARGINS = (6.0, 45.0)                           # dB, deg
 # an illustrative rotary joint (A_r, V⁰, J, B_r), only for the rotary rows
 ROTARY = dict(displacement=2e-5, chamber_volume=5e-5, inertia=0.5, damping=5.0)
+
+# -- BSMC (issue 7) ------------------------------------------------------------------------------------
+#: tracking runs: 0.02 m at 0.5 Hz about mid-stroke starting at rest (digest §3's sine, phase −π/2 so the
+#: reference starts with the joint at rest), and a 40 mm smoothed trapezoid (0.1 m/s, 1 m/s², corners 50 ms)
+PROFILES = {
+    "sine": Sine(amplitude=0.02, frequency=math.pi, offset=STROKE / 2, phase=-math.pi / 2),
+    "trapezoid": SmoothedTrapezoidalProfile(
+        TrapezoidalProfile(distance=0.04, max_velocity=0.1, max_acceleration=1.0, initial=0.03), smoothing_time=0.05),
+}
+DURATIONS = {"sine": 2.0, "trapezoid": 1.0}     # s
+ERROR_FLOOR = 0.01                              # µm, floor of the log-scale error plot (|e| crosses zero)
+#: the rollout tuner's start: hand gains that overpower the unmodelled 600 rad/s valve with 1 % hysteresis
+#: (k₁, k₂, k₃ 1/s, η N/s, φ N); η and φ stay fixed
+HAND_GAINS = dict(k1=300.0, k2=300.0, k3=1000.0, switching_gain=1e5, boundary_layer=50.0)
+#: tuning bounds, 1/s: with k₃ up to 3000 the tuner ends at k₃ ≈ 2750, whose loop with the valve linearized
+#: at rest is unstable (the certificate rejects it), so k₃ is held to 1500
+GAIN_BOUNDS = {"k1": (10.0, 1000.0), "k2": (10.0, 1000.0), "k3": (10.0, 1500.0)}
+#: the rollout: the first second of the sine, 1 ms samples of 5 RK4 steps (0.2 ms ≤ 0.5/|λ|max = 0.22 ms)
+ROLLOUT = RolloutTuner(horizon=1.0, sample_time=1e-3, substeps=5)
+MODEL_ERRORS = ((1.3, 1.3), (1.3, 0.7), (0.7, 1.3), (0.7, 0.7))  # (bulk modulus, leakage), plant over model
+#: digest §3's runs: static valve (Remark 3-1), 0.02·sin(πt) m about mid-stroke from 5 mm above it,
+#: k₁ = k₂ = k₃ = 60 1/s, φ = 1e5 Pa; η and φ in Pa (the digest's x₃ = P_L) times A give the law's N
+DIGEST_REFERENCE = Sine(amplitude=0.02, frequency=math.pi, offset=STROKE / 2)
+DIGEST_START, DIGEST_DURATION = STROKE / 2 + 0.005, 4.0       # m, s
+DIGEST_GAINS, DIGEST_LAYER = 60.0, 1e5                        # 1/s, Pa
+DIGEST_LOAD = Sine(amplitude=20.0, frequency=4 * math.pi)     # the mismatched 20 N at 2 Hz
 
 
 def valve(dynamics=None, centre_leakage: float = CENTRE_LEAKAGE) -> FourWayValve:
@@ -206,6 +241,125 @@ def tracking_error(servo: ValveControlledServo, controller: ServoController) -> 
     return float(np.max(np.abs(response.output("position")[late] - response.reference[late])))
 
 
+def with_errors(servo: ValveControlledServo, bulk_modulus: float, leakage: float) -> ValveControlledServo:
+    """``servo`` with its bulk modulus and laminar leakages (valve centre, actuator internal) scaled by the factors."""
+    return replace(servo, fluid=replace(servo.fluid, bulk_modulus=servo.fluid.bulk_modulus * bulk_modulus),
+                   valve=replace(servo.valve, centre_leakage=servo.valve.centre_leakage * leakage),
+                   actuator=replace(servo.actuator, internal_leakage=servo.actuator.internal_leakage * leakage))
+
+
+@functools.lru_cache(maxsize=None)
+def bsmc_tuning() -> RolloutResult:
+    """:data:`ROLLOUT` tuning k₁, k₂, k₃ of the BSMC on the joint's sine from :data:`HAND_GAINS` (cached).
+
+    The law ignores the valve dynamics (Remark 3-1); the rollout and the certificate run on the joint with them.
+    """
+    joint = cylinder_joint()
+    start = BacksteppingSlidingMode(model=joint, reference=PROFILES["sine"], bounds=GAIN_BOUNDS, **HAND_GAINS)
+    result = ROLLOUT.tune(joint, start)
+    if not result.success:
+        raise RuntimeError(f"BSMC tuning of the manipulator joint failed: {result.message}")
+    return result
+
+
+def bsmc(name: str) -> BacksteppingSlidingMode:
+    """The tuned BSMC (:func:`bsmc_tuning`) carrying profile ``name`` of :data:`PROFILES`."""
+    gains = {key.split(".", 1)[1]: value for key, value in bsmc_tuning().values.items()}
+    return BacksteppingSlidingMode(model=cylinder_joint(), reference=PROFILES[name], **gains)
+
+
+@functools.lru_cache(maxsize=None)
+def bsmc_response(name: str, bulk_modulus: float = 1.0, leakage: float = 1.0) -> TimeResponse:
+    """The tuned BSMC tracking profile ``name`` on the joint with the plant's βe and leakage scaled (cached)."""
+    return simulate_tracking(with_errors(cylinder_joint(), bulk_modulus, leakage), bsmc(name), DURATIONS[name],
+                             output_interval=1e-3)
+
+
+@functools.lru_cache(maxsize=None)
+def pid_response(name: str) -> TimeResponse:
+    """The tuned PID (:func:`tuned_pid`) tracking profile ``name`` on the joint (cached)."""
+    servo = cylinder_joint()
+    return simulate(servo, tuned_pid(servo), PROFILES[name], DURATIONS[name], output_interval=1e-3)
+
+
+def digest_run(bulk_modulus: float = 1.0, leakage: float | None = None, switching_gain: float = 0.0,
+               boundary_layer: float = DIGEST_LAYER, load_force=Constant(0.0)) -> float:
+    """max|e| for t > 2 s of one digest-§3 run (m): BSMC on the static-valve joint, plant βe scaled by
+    ``bulk_modulus`` and its actuator leakage set to ``leakage`` (m³/(s·Pa)); η in Pa/s, φ in Pa."""
+    model = cylinder_joint(dynamics=StaticValve())
+    plant = replace(model, fluid=replace(model.fluid, bulk_modulus=BULK_MODULUS * bulk_modulus))
+    if leakage is not None:
+        plant = replace(plant, actuator=replace(plant.actuator, internal_leakage=leakage))
+    controller = BacksteppingSlidingMode(model=model, reference=DIGEST_REFERENCE, k1=DIGEST_GAINS, k2=DIGEST_GAINS,
+                                         k3=DIGEST_GAINS, switching_gain=switching_gain * AREA,
+                                         boundary_layer=boundary_layer * AREA)
+    response = simulate(plant, controller, DIGEST_REFERENCE, DIGEST_DURATION, load_force=load_force,
+                        initial=plant.operating_point(position=DIGEST_START), output_interval=1e-3)
+    late = response.time > 2.0
+    return float(np.max(np.abs(response.output("position")[late] - response.reference[late])))
+
+
+def bsmc_rows() -> list[Comparison]:
+    """Digest §3's runs (plain rows) and issue 7's BSMC claims on the joint (measured numbers in the notes)."""
+    digest = [
+        ("β_true = 1.3β, η = 5×10⁶ Pa/s", 2.5e-5, dict(bulk_modulus=1.3, switching_gain=5e6)),
+        ("β_true = 1.3β, C_tl,true = 5×10⁻¹², η = 0", 1.4e-2, dict(bulk_modulus=1.3, leakage=5e-12)),
+        ("β_true = 1.3β, C_tl,true = 5×10⁻¹², η = 10⁸", 1.2e-3,
+         dict(bulk_modulus=1.3, leakage=5e-12, switching_gain=1e8)),
+        ("β_true = 1.3β, C_tl,true = 5×10⁻¹², η = 10⁸, φ = 10⁴", 1.3e-4,
+         dict(bulk_modulus=1.3, leakage=5e-12, switching_gain=1e8, boundary_layer=1e4)),
+        ("mismatched 20 N sine at 2 Hz on the load, η = 5×10⁶", 7.9e-5,
+         dict(switching_gain=5e6, load_force=DIGEST_LOAD)),
+    ]
+    unexplained = ("the digest's run is of its own reconstruction, whose integration and model details "
+                   "(lumped or per-chamber volumes) are not given; the runs outside the η = 10⁸ boundary-layer "
+                   "regime agree within 2 %, and the trend (error falls as η grows and φ shrinks) holds")
+    nominal = digest_run()
+    rows = [Comparison.claim("digest §3 nominal plant, η = 0: the error decays to numerical zero (8×10⁻¹⁵ m printed)",
+                             nominal < 1e-8,
+                             f"max|e| for t > 2 s = {nominal:.1e} m (CVODES at rtol 1e-8; the printed 8e-15 is the "
+                             "digest's own integration); static valve, 5 mm initial error")]
+    for label, printed, options in digest:
+        computed = digest_run(**options)
+        close = abs(computed - printed) <= 0.05 * printed
+        rows.append(Comparison(f"digest §3 max|e| for t > 2 s, {label}", printed, computed, "m", tolerance=0.05,
+                               note=(f"{computed:.2e} m; static valve, k₁ = k₂ = k₃ = 60, φ = 10⁵ Pa" if close else
+                                     f"{computed:.2e} m, {computed / printed - 1:+.0%}: {unexplained}")))
+
+    tuning = bsmc_tuning()
+    metrics = {name: tracking_metrics(bsmc_response(name)) for name in PROFILES}
+    pid = {name: tracking_metrics(pid_response(name)) for name in PROFILES}
+    gains = ", ".join(f"{key.split('.', 1)[1]} = {value:.4g}" for key, value in tuning.values.items())
+    rows.append(Comparison.claim(
+        "issue 7: BSMC gains tuned on the nonlinear rollout and certified by CVODES (joint, sine)", tuning.success,
+        f"RolloutTuner from k₁ = k₂ = 300, k₃ = 1000 1/s: {gains}; certified RMS error "
+        f"{tuning.initial_certified.rms_error * 1e6:.2f} → {tuning.certified.rms_error * 1e6:.2f} µm over "
+        f"{ROLLOUT.horizon:g} s (rollout ISE {tuning.rollout_ise:.3e}, certified {tuning.certified.ise:.3e} m²·s), "
+        f"{tuning.iterations} IPOPT iterations; at a bound: {', '.join(tuning.at_bounds) or 'none'}"))
+    for name in PROFILES:
+        rows.append(Comparison.claim(
+            f"issue 7: BSMC tracks the {name} on the joint (valve dynamics unmodelled)",
+            metrics[name].rms_error < 2e-5,
+            f"RMS {metrics[name].rms_error * 1e6:.2f} µm, max {metrics[name].max_error * 1e6:.2f} µm over "
+            f"{DURATIONS[name]:g} s; peak |u| {np.max(np.abs(bsmc_response(name).output('current'))):.2f} V; "
+            f"current energy above 50 Hz {metrics[name].high_frequency_fraction:.1e}"))
+    errors = {pair: tracking_metrics(bsmc_response("sine", *pair)) for pair in MODEL_ERRORS}
+    worst = max(m.rms_error for m in errors.values())
+    rows.append(Comparison.claim(
+        "issue 7: BSMC keeps tracking the sine with ±30 % error in βe and leakage (RMS below the nominal PID's)",
+        worst < pid["sine"].rms_error,
+        "RMS " + ", ".join(f"{m.rms_error * 1e6:.2f} µm (βe ×{b:g}, leakage ×{c:g})" for (b, c), m in errors.items())
+        + f"; max|e| ≤ {max(m.max_error for m in errors.values()) * 1e6:.2f} µm; nominal "
+        f"{metrics['sine'].rms_error * 1e6:.2f} µm"))
+    for name in PROFILES:
+        ratio = pid[name].rms_error / metrics[name].rms_error
+        rows.append(Comparison.claim(
+            f"issue 7: BSMC RMS tracking error below the tuned PID's on the joint ({name})", ratio > 1.0,
+            f"PID {pid[name].rms_error * 1e6:.1f} µm vs BSMC {metrics[name].rms_error * 1e6:.2f} µm: ratio "
+            f"{ratio:.1f}"))
+    return rows
+
+
 def comparisons() -> list[Comparison]:
     cylinder = cylinder_joint()
     asymmetric = replace(cylinder, actuator=AsymmetricCylinder(piston_area=AREA, area_ratio=0.5, stroke=STROKE,
@@ -249,9 +403,9 @@ def comparisons() -> list[Comparison]:
                          analysis.stable and analysis.gain_margin.value_db >= MARGINS[0] - 1e-6
                          and analysis.phase_margin.value_deg >= MARGINS[1] - 1e-6,
                          f"A_m = {analysis.gain_margin.value_db:.2f} dB, φ_m = {analysis.phase_margin.value_deg:.1f}°; "
-                         "the chapter's BSMC/AFBSMC is not in the chapter either (digest §0) and has no numbers"),
+                         "the chapter's BSMC/AFBSMC law is not in the chapter (digest §0); the BSMC rows follow"),
     ]
-    return rows
+    return rows + bsmc_rows()
 
 
 # -- figures ---------------------------------------------------------------------------------------------
@@ -290,12 +444,42 @@ def _pid_figure():
     ], "time t [s]")
 
 
+def _bsmc_figure():
+    """Tuned BSMC against the tuned PID on the nonlinear joint: |error| on the sine and the trapezoid, valve input."""
+    from workbench.report.figures import Curve, Panel, panels_figure
+    runs = {name: (("PID", pid_response(name), "-"), ("BSMC", bsmc_response(name), "--")) for name in PROFILES}
+    panels = [Panel(f"{name}: |x − x_d| [µm]", [
+        Curve(label, response.time, np.maximum(1e6 * np.abs(response.output("position") - response.reference),
+                                               ERROR_FLOOR), style)
+        for label, response, style in runs[name]], log_y=True) for name in PROFILES]
+    panels.append(Panel("sine: valve input u [V]", [Curve(label, response.time, response.output("current"), style)
+                                                    for label, response, style in runs["sine"]]))
+    return panels_figure(panels, "time t [s]")
+
+
+def _model_error_figure():
+    """Tuned BSMC on the sine with the plant's βe and leakage off by ±30 % (controller model nominal)."""
+    from workbench.report.figures import Curve, Panel, panels_figure
+    curves = [Curve("nominal", bsmc_response("sine").time,
+                    1e6 * (bsmc_response("sine").output("position") - bsmc_response("sine").reference))]
+    for bulk_modulus, leakage in MODEL_ERRORS:
+        response = bsmc_response("sine", bulk_modulus, leakage)
+        curves.append(Curve(f"βe ×{bulk_modulus:g}, leakage ×{leakage:g}", response.time,
+                            1e6 * (response.output("position") - response.reference), "--"))
+    return panels_figure([Panel("tracking error x − x_d [µm]", curves)], "time t [s]")
+
+
 def figures() -> list:
     return [
         ("Joint simulated open loop: a 2 V valve step from rest at mid-stroke (valve with hysteresis and limits), "
          "spool, velocity against the closed form, travel and chamber pressures", _open_loop_figure()),
         ("Joint under the workbench's PID (CasADi-tuned, A_m ≥ 6 dB, φ_m ≥ 45°) tracking 0.02·sin(πt) m about "
          "mid-stroke on the nonlinear model: reference and position, error and the valve input", _pid_figure()),
+        ("Joint: BSMC (rollout-tuned, valve dynamics unmodelled) against the tuned PID tracking 0.02 m at 0.5 Hz from "
+         "rest and a 40 mm smoothed trapezoid: |tracking error| (log scale, floored at 0.01 µm) and the valve input",
+         _bsmc_figure()),
+        ("Joint: BSMC tracking the sine with the plant's bulk modulus and leakage off by ±30 % (controller model "
+         "nominal): tracking error", _model_error_figure()),
     ]
 
 if __name__ == "__main__":
