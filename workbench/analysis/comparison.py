@@ -240,7 +240,7 @@ def compare(servo: ValveControlledServo, contenders: tuple[Contender, ...], case
     names = [c.name for c in contenders]
     if len(set(names)) != len(names):
         raise ParameterError("contenders", names, "distinct names", "compare")
-    outcomes = tuple(run(servo, contender, case) for contender in contenders for case in cases)
+    outcomes = tuple(run(servo, contender, case) for case in cases for contender in contenders)  # by case
     margins = {c.name: local_margins(servo, c, cases[0], point) for c in contenders}
     return ControllerComparison(tuple(cases), tuple(contenders), outcomes, margins)
 
