@@ -143,6 +143,7 @@ def test_list_shows_specs_and_units(capsys):
     assert main(["list"]) == 0
     out = capsys.readouterr().out
     assert "rated_flow (required) [m^3/s]" in out and "spec gain_margin [dB, min]" in out
+    assert "comparison controller backstepping_sliding_mode: k1 [1/s]" in out and "linear_mpc" in out
 
 
 def test_interrupted_run_keeps_the_previous_report(tmp_path, monkeypatch):

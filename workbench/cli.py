@@ -52,6 +52,19 @@ def describe_spec(cls) -> str:
     return f"spec {cls.kind} [{cls.unit or '-'}, {cls.sense}]: {summary}"
 
 
+def describe_contenders() -> list[str]:
+    """The ``[[comparison.controllers]]`` kinds with their keys and units (pairs and integers in words)."""
+    from workbench.design import CONTENDER_KEYS
+    extra = {"adaptive_backstepping_sliding_mode": "bulk_modulus_range [Pa, Pa] (required), leakage_range [-, -]",
+             "linear_mpc": "horizon (integer), pressure_limits [Pa, Pa], position_limits [m, m]",
+             "nonlinear_mpc": "horizon (integer), substeps (integer), pressure_limits [Pa, Pa], position_limits [m, m]"}
+    blocks = []
+    for kind, keys in CONTENDER_KEYS.items():
+        listed = ", ".join(f"{key} [{unit or '-'}]" for key, unit in keys.items())
+        blocks.append(f"comparison controller {kind}: {listed}" + (f", {extra[kind]}" if kind in extra else ""))
+    return blocks
+
+
 class Terminal:
     """Where output goes: progress and errors to stderr, results to stdout; ``quiet`` silences progress."""
 
@@ -205,7 +218,8 @@ def command_report(arguments, terminal: Terminal) -> int:
 
 
 def command_list(arguments, terminal: Terminal) -> int:
-    blocks = [describe(model) for model in MODELS] + [describe_spec(cls) for cls in specs.SPECS.values()]
+    blocks = ([describe(model) for model in MODELS] + [describe_spec(cls) for cls in specs.SPECS.values()]
+              + describe_contenders())
     terminal.out("\n\n".join(blocks))
     return 0
 
