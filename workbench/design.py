@@ -115,10 +115,10 @@ class MonteCarloSettings:
 #: [[comparison.controllers]] kinds: their scalar keys with units (pairs and integers are read apart)
 CONTENDER_KEYS = {
     "backstepping_sliding_mode": {"k1": "1/s", "k2": "1/s", "k3": "1/s", "switching_gain": "N/s",
-                                  "boundary_layer": "N"},
+                                  "boundary_layer": "N", "load_adaptation": "N/m"},
     "adaptive_backstepping_sliding_mode": {"k1": "1/s", "k2": "1/s", "k3": "1/s", "switching_gain": "N/s",
-                                           "boundary_layer": "N", "bulk_modulus_adaptation": "1/N^2",
-                                           "leakage_adaptation": "1/N^2"},
+                                           "boundary_layer": "N", "load_adaptation": "N/m",
+                                           "bulk_modulus_adaptation": "1/N^2", "leakage_adaptation": "1/N^2"},
     "linear_mpc": {"sample_time": "s", "position_weight": "", "current_weight": "", "current_rate_weight": "",
                    "disturbance_gain": ""},
     "nonlinear_mpc": {"sample_time": "s", "position_weight": "", "current_weight": "", "current_rate_weight": ""},

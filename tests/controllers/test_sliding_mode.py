@@ -15,7 +15,7 @@ import numpy as np
 import pytest
 
 from workbench.analysis import analyse_loop
-from workbench.analysis.references import Sine, TrapezoidalProfile
+from workbench.analysis.references import Constant, Sine, Step, TrapezoidalProfile
 from workbench.analysis.comparison import with_model_errors
 from workbench.analysis.simulation import TimeResponse, simulate
 from workbench.analysis.tracking import (
@@ -293,3 +293,22 @@ def test_bad_adaptation_settings_raise_parameter_error(changes):
 def test_unsupported_models_raise_parameter_error(model):
     with pytest.raises(ParameterError, match="model"):
         bsmc(SINE, model=model)
+
+
+def test_load_estimate_rejects_a_load_step_without_steady_error():
+    """Holding 0.5 m against a 5 kN step at 0.2 s: with γ_F = 3e6 N/m the estimate reaches the load (measured
+    5000 N) and the position returns (final error < 1 µm, measured 0); without it the law sags 8.3 mm."""
+    reference = Constant(0.5)
+    load = Step(5e3, time=0.2)
+    ends = {}
+    for gain in (0.0, 3e6):
+        controller = BacksteppingSlidingMode(model=SERVO, reference=reference, **GAINS, load_adaptation=gain)
+        response = simulate(SERVO, controller, reference, 1.0, load_force=load)
+        ends[gain] = (response.output("position")[-1] - 0.5, response.controller_states[-1, 1])
+    assert abs(ends[3e6][0]) < 1e-6 and ends[3e6][1] == pytest.approx(5e3, rel=1e-3)
+    assert ends[0.0][0] < -5e-3 and ends[0.0][1] == 0.0
+
+
+def test_a_negative_load_adaptation_is_refused():
+    with pytest.raises(ParameterError, match="load_adaptation"):
+        bsmc(SINE, load_adaptation=-1.0)

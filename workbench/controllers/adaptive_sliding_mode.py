@@ -19,8 +19,9 @@ the derivative is ``V̇ = −k₁e₁² − k₂e₂² − k₃s² − ηs·sw(s
 true value lies on the inner side (it must lie inside the range by at least that band), so each
 projection term is ≤ 0 and ``V̇ ≤ −k₁e₁² − k₂e₂² − k₃s² ≤ 0``: the errors are bounded, and go to zero
 (Barbalat) with bounded estimates; the estimates converge to the true values only under persistent
-excitation. The load force (mismatched ``d₂``) and unmodelled valve dynamics are not covered by the
-argument and leave bounded errors, as in the fixed design.
+excitation. The load force (mismatched ``d₂``) has its own estimate ``F̂_L`` with the law and the
+``F̃²/(2mγ_F)`` term of the fixed design (:mod:`workbench.controllers.sliding_mode`); unmodelled valve
+dynamics are not covered by the argument and leave bounded errors.
 """
 
 from __future__ import annotations
@@ -32,16 +33,9 @@ import casadi as ca
 import numpy as np
 
 from workbench.controllers.protocol import saturate
-from workbench.controllers.sliding_mode import BacksteppingLaw
+from workbench.controllers.sliding_mode import BacksteppingLaw, project
 from workbench.errors import ParameterError
 from workbench.plants.validation import require_in_range
-
-
-def project(rate, estimate, lower: float, upper: float, width: float):
-    """``rate`` faded linearly to 0 over the last ``width`` before the bound it pushes towards."""
-    room_up = ca.fmin(ca.fmax((upper - estimate) / width, 0.0), 1.0)
-    room_down = ca.fmin(ca.fmax((estimate - lower) / width, 0.0), 1.0)
-    return ca.if_else(rate > 0, rate * room_up, rate * room_down)
 
 
 @dataclass(frozen=True)
@@ -93,7 +87,7 @@ class AdaptiveBacksteppingSlidingMode(BacksteppingLaw):
     ...     switching_gain=1e5, boundary_layer=500.0, bulk_modulus_range=(0.5e9, 2e9),
     ...     bulk_modulus_adaptation=1e-6, leakage_adaptation=1e-5)
     >>> controller.state_names
-    ('clock', 'inverse_bulk_modulus_ratio', 'leakage_factor')
+    ('clock', 'inverse_bulk_modulus_ratio', 'leakage_factor', 'load_force_estimate')
     """
 
     bulk_modulus_range: tuple[float, float]
@@ -103,11 +97,13 @@ class AdaptiveBacksteppingSlidingMode(BacksteppingLaw):
     projection_width: float = 0.02
     name: str = "absmc"
 
-    #: clock (s), then the deviations ρ̂ − 1 and λ̂ − 1 (start at 0: the model's values)
-    state_names: ClassVar[tuple[str, ...]] = ("clock", "inverse_bulk_modulus_ratio", "leakage_factor")
+    #: clock (s), the deviations ρ̂ − 1 and λ̂ − 1 (start at 0: the model's values), and F̂_L (N)
+    state_names: ClassVar[tuple[str, ...]] = ("clock", "inverse_bulk_modulus_ratio", "leakage_factor",
+                                              "load_force_estimate")
     parameter_units: ClassVar[dict[str, str]] = {
         **BacksteppingLaw.parameter_units, "bulk_modulus_adaptation": "1/N^2", "leakage_adaptation": "1/N^2"}
-    non_negative: ClassVar[tuple[str, ...]] = ("switching_gain", "bulk_modulus_adaptation", "leakage_adaptation")
+    non_negative: ClassVar[tuple[str, ...]] = ("switching_gain", "load_adaptation", "bulk_modulus_adaptation",
+                                               "leakage_adaptation")
 
     def __post_init__(self) -> None:
         super().__post_init__()
@@ -129,14 +125,16 @@ class AdaptiveBacksteppingSlidingMode(BacksteppingLaw):
         return (beta / high, beta / low), tuple(self.leakage_range)
 
     def law(self, state, signals, values: Mapping[str, object]):
-        """One evaluation: ``(d(clock, ρ̂ − 1, λ̂ − 1)/dt, saturated current, unsaturated current)``."""
+        """One evaluation: ``(d(clock, ρ̂ − 1, λ̂ − 1, F̂_L)/dt, saturated current, unsaturated current)``."""
         rho, lam = 1.0 + state[1], 1.0 + state[2]
-        unsaturated, sliding, alpha2_rate, leakage = self._evaluate(state[0], signals, values, ca.vertcat(rho, lam))
+        unsaturated, sliding, alpha2_rate, leakage, e2 = self._evaluate(state[0], signals, values,
+                                                                        ca.vertcat(rho, lam, state[3]))
         rates = []
         for estimate, update, (lower, upper) in zip(
                 (rho, lam), (-values["bulk_modulus_adaptation"] * sliding * alpha2_rate,
                              values["leakage_adaptation"] * sliding * leakage), self.ranges):
             rates.append(project(update, estimate, lower, upper, self.projection_width * (upper - lower)))
+        rates.append(self._load_estimate_rate(state[3], e2, values))
         return ca.vertcat(1.0 + 0.0 * state[0], *rates), saturate(unsaturated, self.output_limits), unsaturated
 
     def estimates(self, controller_states: np.ndarray) -> AdaptiveEstimates:

@@ -19,7 +19,7 @@ leakage and actuator leakage, Assumption 3-1) scaled by ``λ`` (1 when the model
 Steps (digest §1.7 steps 1–3; the chapter prints no control law, digest §0):
 
 1. ``e₁ = x₁ − x_d``, ``α₁ = ẋ_d − k₁e₁``;
-2. ``e₂ = x₂ − α₁``, ``α₂ = m·(α̇₁ − k₂e₂ − e₁) + F_f(x₂)`` (d̂₂ = 0);
+2. ``e₂ = x₂ − α₁``, ``α₂ = m·(α̇₁ − k₂e₂ − e₁) + F_f(x₂) + F̂_L`` (d̂₂ = F̂_L, the load-force estimate);
 3. ``s = x₃ − α₂`` and the valve opening from
    ``β_m·Φ(x, x̂_v) = β_m·(Φ_v − λ̂·Φ_L) + ρ̂·α̇₂ − e₂/m − k₃s − η·sw(s/φ)``, i.e. §1.7's
    ``u = (1/g₃)[−f₃ + α̇₂ − a·e₂ − k₃s − η·sat(s/φ)]`` with ``g₃ = β_m·G±``,
@@ -30,6 +30,13 @@ them). ``V₃ = ½e₁² + ½e₂² + ½ρs²`` gives ``V̇₃ = −k₁e₁² �
 matched error ``d₃ = −(ρ − 1)α̇₂ + (λ − 1)β_mΦ_L``: outside the boundary layer the switching term
 dominates when ``η ≥ sup|d₃|``, inside it the errors are uniformly ultimately bounded (width ∝ φ).
 ``sw`` is ``tanh`` or the saturation, so the law is smooth (Lipschitz) and does not chatter.
+
+The load force is the mismatched disturbance of step 2. With ``F̃ = F_L − F̂_L`` the error dynamics are
+``ė₂ = (s − F̃)/m − k₂e₂ − e₁``; adding ``F̃²/(2mγ_F)`` to ``V₃`` and choosing the estimate's law
+``dF̂_L/dt = −γ_F·e₂`` (``load_adaptation`` γ_F in N/m, projected onto ±A₁·p_s) cancels the ``F̃`` terms
+of ``V̇`` for a constant load, so a load step is rejected without a steady position error (integral
+action in Lyapunov form); ``γ_F = 0`` leaves ``F̂_L = 0``. ``α̇₂`` includes ``∂α₂/∂F̂_L·dF̂_L/dt``, and
+the model's ``ẋ₂`` uses ``F̂_L``; what remains of ``F̃`` enters ``d₃`` through ``∂α₂/∂x₂``.
 
 The virtual-control derivatives α̇₁ and α̇₂ are CasADi forward derivatives (``jtimes``) of α₁, α₂
 built as expressions of the measured state and the reference jet ``(x_d, ẋ_d, ẍ_d, x⃛_d)``, along the
@@ -146,6 +153,13 @@ def check_model(model: ValveControlledServo, owner: str) -> None:
                              owner)
 
 
+def project(rate, estimate, lower: float, upper: float, width: float):
+    """``rate`` faded linearly to 0 over the last ``width`` before the bound it pushes towards."""
+    room_up = ca.fmin(ca.fmax((upper - estimate) / width, 0.0), 1.0)
+    room_down = ca.fmin(ca.fmax((estimate - lower) / width, 0.0), 1.0)
+    return ca.if_else(rate > 0, rate * room_up, rate * room_down)
+
+
 @dataclass(frozen=True, kw_only=True)
 class BacksteppingLaw:
     """Common structure of the backstepping controllers: gains, reference, model, the law's core."""
@@ -158,15 +172,17 @@ class BacksteppingLaw:
     switching_gain: float
     boundary_layer: float
     switching: str = "tanh"
+    load_adaptation: float = 0.0
     bounds: Mapping[str, tuple[float, float]] = field(default_factory=dict)
     name: str = "bsmc"
 
     signals: ClassVar[tuple[str, ...]] = BSMC_SIGNALS
     sample_time: ClassVar[None] = None
     parameter_units: ClassVar[dict[str, str]] = {
-        "k1": "1/s", "k2": "1/s", "k3": "1/s", "switching_gain": "N/s", "boundary_layer": "N"}
+        "k1": "1/s", "k2": "1/s", "k3": "1/s", "switching_gain": "N/s", "boundary_layer": "N",
+        "load_adaptation": "N/m"}
     #: parameters that may be zero (the others must be > 0)
-    non_negative: ClassVar[tuple[str, ...]] = ("switching_gain",)
+    non_negative: ClassVar[tuple[str, ...]] = ("switching_gain", "load_adaptation")
 
     def __post_init__(self) -> None:
         owner = type(self).__name__
@@ -252,17 +268,17 @@ class BacksteppingLaw:
     # -- the design chain -------------------------------------------------------------------------------
     @functools.cached_property
     def _core(self) -> ca.Function:
-        """``(state, jet, gains, estimates) -> (unsaturated current, s, α̇₂, β_m·Φ_L)`` (module docstring).
+        """``(state, jet, gains, estimates) -> (unsaturated current, s, α̇₂, β_m·Φ_L, e₂)`` (module docstring).
 
-        state ``(x₁, x₂, p_A, p_B)``, jet ``(x_d, ẋ_d, ẍ_d, x⃛_d)``, gains ``(k₁, k₂, k₃, η, φ)``,
-        estimates ``(ρ̂, λ̂)``.
+        state ``(x₁, x₂, p_A, p_B)``, jet ``(x_d, ẋ_d, ẍ_d, x⃛_d)``, gains ``(k₁, k₂, k₃, η, φ, γ_F)``,
+        estimates ``(ρ̂, λ̂, F̂_L)``.
         """
         model, mass = self.model, self.model.load.mass
         state, jet = ca.SX.sym("state", 4), ca.SX.sym("jet", 4)
-        gains, estimates = ca.SX.sym("gains", 5), ca.SX.sym("estimates", 2)
+        gains, estimates = ca.SX.sym("gains", 6), ca.SX.sym("estimates", 3)
         x1, x2, pressure_a, pressure_b = (state[k] for k in range(4))
-        k1, k2, k3, eta, phi = (gains[k] for k in range(5))
-        rho, lam = estimates[0], estimates[1]
+        k1, k2, k3, eta, phi, load_gain = (gains[k] for k in range(6))
+        rho, lam, load = estimates[0], estimates[1], estimates[2]
         area_a, area_b = model.actuator.displacements
         beta = model.fluid.bulk_modulus
 
@@ -271,10 +287,12 @@ class BacksteppingLaw:
         alpha1_rate = ca.jtimes(alpha1, ca.vertcat(x1, jet[:3]), ca.vertcat(x2, jet[1:]))
         e2 = x2 - alpha1
         friction = model.load.friction_force(x2)
-        alpha2 = mass * (alpha1_rate - k2 * e2 - e1) + friction                    # step 2
+        alpha2 = mass * (alpha1_rate - k2 * e2 - e1) + friction + load             # step 2, d̂₂ = F̂_L
         force = area_a * pressure_a - area_b * pressure_b
-        acceleration = (force - friction) / mass                                    # model ẋ₂, F_L unknown
-        alpha2_rate = ca.jtimes(alpha2, ca.vertcat(x1, x2, jet[:3]), ca.vertcat(x2, acceleration, jet[1:]))
+        acceleration = (force - friction - load) / mass                             # model ẋ₂ with F̂_L
+        # along the model, plus ∂α₂/∂F̂_L·dF̂_L/dt with the estimate's law dF̂_L/dt = −γ_F·e₂
+        alpha2_rate = (ca.jtimes(alpha2, ca.vertcat(x1, x2, jet[:3]), ca.vertcat(x2, acceleration, jet[1:]))
+                       - load_gain * e2)
         sliding = force - alpha2                                                    # step 3
         ratio = sliding / phi
         switch = ca.tanh(ratio) if self.switching == "tanh" else ca.fmin(ca.fmax(ratio, -1.0), 1.0)
@@ -286,7 +304,7 @@ class BacksteppingLaw:
         spool = ca.if_else(required >= 0, required / opening, required / closing)
         current = spool * model.valve.rated_current
         return ca.Function("bsmc_core", [state, jet, gains, estimates],
-                           [current, sliding, alpha2_rate, beta * terms["leakage"]])
+                           [current, sliding, alpha2_rate, beta * terms["leakage"], e2])
 
     @functools.cached_property
     def _null_gain(self) -> float:
@@ -299,8 +317,14 @@ class BacksteppingLaw:
         signal = {name: signals[k] for k, name in enumerate(self.signals)}
         jet = ca.vertcat(signal["reference"], *reference_derivatives(self.reference, clock)[1:])
         state = ca.vertcat(signal["position"], signal["velocity"], signal["pressure_a"], signal["pressure_b"])
-        gains = ca.vertcat(*[values[name] for name in ("k1", "k2", "k3", "switching_gain", "boundary_layer")])
+        gains = ca.vertcat(*[values[name] for name in ("k1", "k2", "k3", "switching_gain", "boundary_layer",
+                                                       "load_adaptation")])
         return self._core(state, jet, gains, estimates)
+
+    def _load_estimate_rate(self, estimate, e2, values):
+        """dF̂_L/dt = −γ_F·e₂, projected onto ±(A₁·p_s), the largest force the cylinder can hold (N/s)."""
+        limit = self.model.actuator.displacements[0] * self.model.supply_pressure
+        return project(-values["load_adaptation"] * e2, estimate, -limit, limit, 0.02 * limit)
 
 
 @dataclass(frozen=True, kw_only=True)
@@ -322,6 +346,9 @@ class BacksteppingSlidingMode(BacksteppingLaw):
     boundary_layer : float
         φ, width of the switching layer in hydraulic force, N (> 0).
     switching : {"tanh", "saturation"}
+    load_adaptation : float
+        γ_F of the load-force estimate ``dF̂_L/dt = −γ_F·e₂``, N/m (≥ 0; 0: no estimate). On the
+        Appendix-1 servo 1e6–1e7 rejects a load step with no steady error; 3e7 is unstable.
     bounds : mapping
         Tuning bounds of the parameters above, each ``0 < lower < upper``.
     name : str
@@ -341,12 +368,13 @@ class BacksteppingSlidingMode(BacksteppingLaw):
     ['bsmc.k1', 'bsmc.k2']
     """
 
-    state_names: ClassVar[tuple[str, ...]] = ("clock",)
+    state_names: ClassVar[tuple[str, ...]] = ("clock", "load_force_estimate")
 
     def law(self, state, signals, values: Mapping[str, object]):
-        """One evaluation: ``(d clock/dt = 1, saturated current, unsaturated current)``.
+        """One evaluation: ``(d(clock, F̂_L)/dt, saturated current, unsaturated current)``.
 
         ``values`` maps the unqualified parameter names to floats or symbols.
         """
-        unsaturated = self._evaluate(state[0], signals, values, ca.vertcat(1.0, 1.0))[0]
-        return 1.0 + 0.0 * state[0], saturate(unsaturated, self.output_limits), unsaturated
+        unsaturated, *_, e2 = self._evaluate(state[0], signals, values, ca.vertcat(1.0, 1.0, state[1]))
+        rates = ca.vertcat(1.0 + 0.0 * state[0], self._load_estimate_rate(state[1], e2, values))
+        return rates, saturate(unsaturated, self.output_limits), unsaturated
