@@ -8,6 +8,12 @@ proxies are rebuilt at the new design's critical frequencies and tightened, and 
 solved again. If the specs cannot all be met, an elastic problem (every hard constraint with a
 non-negative slack) finds the best compromise and names the conflicting specs; stability-margin
 slacks weigh 100× more, so a compromise gives up performance (stiffness, bandwidth) before margin.
+
+For the loop-gain objective the start is first moved along the ray of the loop gains to the margin
+limits (:mod:`workbench.tuning.gain_ray`), and the objective is divided by its start value. Crossover
+frequencies are decision variables in log(ω/ω0) within windows of ×2 around the current design's
+crossovers; the symbolic loops are built once per tune and every NLP is an SX ``nlpsol``
+(:mod:`workbench.tuning.nlp`).
 """
 
 from __future__ import annotations
