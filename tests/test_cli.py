@@ -91,7 +91,7 @@ def test_a_comparison_reaches_the_results_and_the_report(tmp_path):
     for row in (r for r in comparison["outcomes"] if r["controller"].startswith("nonlinear MPC")):
         assert row["peak_current_A"] <= 0.05 + 1e-9 and 0 < row["min_pressure_Pa"] < row["max_pressure_Pa"] < 21e6
     page = (tmp_path / "index.html").read_text()
-    assert "Controllers compared on the nonlinear plant" in page and "linear MPC (OSQP)" in page
+    assert "Controllers compared on the nonlinear plant" in page and "linear MPC (OSQP, reference preview)" in page
     assert page.count("<svg") == 4 + 3  # the design's figures and one per comparison case
 
 

@@ -49,7 +49,7 @@ def contender(design: Design, entry: ContenderSettings, point: OperatingPoint, f
         return study.stepped(entry.name, cls.__name__, lambda: cls(design.servo, point, settings),
                              {"sample_time": settings.sample_time, "horizon": settings.horizon,
                               "weights": vars(weights), "pressure_limits": limits.pressure,
-                              "position_limits": limits.position})
+                              "position_limits": limits.position, "preview": getattr(settings, "preview", False)})
     cls = AdaptiveBacksteppingSlidingMode if entry.kind.startswith("adaptive") else BacksteppingSlidingMode
     return study.carrying_reference(entry.name, cls(model=design.servo, reference=first.reference, **values))
 

@@ -6,6 +6,7 @@ of the comparison is computed in this file with ``control.dlqr`` on the MPC's ow
 and weights, so the two differ only by the constraints.
 """
 
+import math
 from dataclasses import dataclass
 
 import control
@@ -13,13 +14,12 @@ import numpy as np
 import pytest
 
 from workbench.analysis.receding_horizon import RecedingHorizonResponse, simulate_receding_horizon
-from workbench.analysis.references import Constant, Step
+from workbench.analysis.references import Constant, Sine, Step
 from workbench.analysis.simulation import TimeResponse, simulate
 from workbench.controllers import PID, ServoController
 from workbench.controllers.mpc import LinearMPC, MPCLimits, MPCSettings, MPCWeights
-from workbench.errors import MPCSolveError
 from workbench.controllers.nonlinear_mpc import NMPCSettings, NonlinearMPC
-from workbench.errors import ParameterError
+from workbench.errors import MPCSolveError, ParameterError
 from workbench.plants import (
     FirstOrderValve, Fluid, FourWayValve, MassLoad, SymmetricCylinder, ValveControlledServo,
 )
@@ -320,3 +320,22 @@ def test_nmpc_reports_each_solve(nmpc_step):
 def test_nmpc_bad_solver_name_raises(servo, point):
     with pytest.raises(ParameterError, match="solver"):
         NonlinearMPC(servo, point, NMPCSettings(solver="snopt"))
+
+
+def test_reference_preview_cuts_the_tracking_error_of_a_sine(servo, point):
+    """20 mm at 1 Hz about 0.5 m: with the next 20 samples (40 ms) of the reference the RMS error after 0.5 s
+    falls from 2.76 to 0.12 mm (measured, 23×; ≥ 10× asserted)."""
+    command = Sine(amplitude=0.02, frequency=2 * math.pi, offset=0.5, phase=-math.pi / 2)
+    errors = {}
+    for preview in (False, True):
+        settings = MPCSettings(sample_time=2e-3, horizon=20, limits=BACKED_OFF, preview=preview)
+        response = simulate_receding_horizon(servo, LinearMPC(servo, point, settings), command, 1.5)
+        late = response.time >= 0.5
+        errors[preview] = np.sqrt(np.mean((response.output("position") - response.reference)[late] ** 2))
+    assert errors[True] < errors[False] / 10
+
+
+def test_a_preview_of_the_wrong_length_raises(servo, point):
+    mpc = LinearMPC(servo, point, MPCSettings(preview=True, limits=BACKED_OFF))
+    with pytest.raises(ParameterError, match="preview"):
+        mpc.step(point.state, 0.5, preview=np.full(5, 0.5))

@@ -27,7 +27,7 @@ def test_the_shipped_comparison_parses_in_si():
     assert settings.model_errors == ((1.3, 1.3), (1.3, 0.7), (0.7, 1.3), (0.7, 0.7))
     bsmc, mpc, nmpc = settings.controllers
     assert bsmc.kind == "backstepping_sliding_mode" and bsmc.values["k3"] == 200.0
-    assert mpc.values["pressure_limits"] == (1e6, 20e6) and mpc.values["horizon"] == 20
+    assert mpc.values["pressure_limits"] == (1e6, 20e6) and mpc.values["horizon"] == 20 and mpc.values["preview"]
     assert nmpc.values["sample_time"] == 5e-3 and nmpc.values["substeps"] == 4
 
 
@@ -79,8 +79,8 @@ def test_the_backstepping_law_beats_the_design_and_mpc_keeps_its_limits():
     comparison = run_comparison(design, design.controller, design.scenarios()[0].point)
     for case in (c.name for c in comparison.cases if c.name != "load_step"):  # with the ±30 % plants
         assert comparison.ratio(DESIGN_LABEL, "backstepping sliding mode", case) > 10
-    for outcome in (o for o in comparison.outcomes if o.contender == "linear MPC (OSQP)"):
+    for outcome in (o for o in comparison.outcomes if o.contender == "linear MPC (OSQP, reference preview)"):
         assert outcome.peak_current <= 0.05 + 1e-9
         assert 0 < outcome.pressure_range[0] and outcome.pressure_range[1] < 21e6
-    assert comparison.margins["linear MPC (OSQP)"] is None
+    assert comparison.margins["linear MPC (OSQP, reference preview)"] is None
     assert comparison.margins["backstepping sliding mode"]["stable"]

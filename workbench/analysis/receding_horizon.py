@@ -38,7 +38,9 @@ class SteppedController(Protocol):
 
     ``reset()`` forgets the memory of a previous run (previous current, estimates, warm start);
     ``step(state, reference)`` reads the plant state (SI, ordered as the servo's ``state_names``)
-    and the position reference (m) and returns the current to hold over the next sample.
+    and the position reference (m) and returns the current to hold over the next sample; a
+    controller whose ``settings.preview`` is true is called with ``preview=`` the reference at the
+    next ``settings.horizon`` samples.
     """
 
     sample_time: float
@@ -138,10 +140,17 @@ def simulate_receding_horizon(
                          0.0, step, {"abstol": atol, "reltol": rtol, "max_num_steps": 100000})
 
     controller.reset()
+    # a controller that previews the reference gets its next `horizon` samples as well
+    settings = getattr(controller, "settings", None)
+    ahead = settings.horizon if getattr(settings, "preview", False) else 0
     states, inputs, refs, results = [np.asarray(initial.state, dtype=float)], [], [], []
     for k, time in enumerate(times):
         state, target, force = states[-1], float(reference.value(time)), float(load_force.value(time))
-        result = controller.step(state, target)
+        if ahead:
+            future = np.array([float(reference.value(time + j * step)) for j in range(1, ahead + 1)])
+            result = controller.step(state, target, preview=future)
+        else:
+            result = controller.step(state, target)
         results.append(result)
         inputs.append((float(result.current), force))
         refs.append(target)

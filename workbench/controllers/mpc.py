@@ -171,6 +171,9 @@ class MPCSettings:
         (≤ 620 for the default weights in the 0.4 m step of the Appendix-1 servo).
     disturbance_gain : float
         L in (0, 1], the observer gain of the disturbance estimate (1: dead-beat).
+    preview : bool
+        Use the future reference over the horizon (``step(..., preview=...)``): the position cost of
+        stage k is taken about ``r[k]`` instead of the present reference.
     solver : OSQPSettings
     """
 
@@ -181,6 +184,7 @@ class MPCSettings:
     soft_constraints: bool = True
     soft_penalty: float = 1e3
     disturbance_gain: float = 0.5
+    preview: bool = False
     solver: OSQPSettings = field(default_factory=OSQPSettings)
 
 
@@ -467,6 +471,11 @@ class LinearMPC:
         self._current_free = -np.einsum("i,kij->kj", gain[0], np.array(powers[:horizon]))
         self._state_free = np.array(powers[1:])[:, soft, :].reshape(-1, n + 1)
         self._tail_free, self._tail_response, self._gain = powers[horizon], response[horizon], gain[0]
+        # preview: the stage costs k = 1 … N−1 about r[k] add −2·w_p·Δr[k]·∂p[k]/∂c, and the cost-to-go about
+        # the target of r[N] adds −2·δ[N]ᵀ·P·∂ξ[N]/∂c (δ[N]: that target's shift in ξ, linear in Δr[N])
+        self._position_response = response[1:horizon, model.position_index, :]
+        shift = self._target_map[:, -1]  # (x_s, u_s) per unit scaled position offset
+        self._terminal_preview = -2.0 * shift @ cost @ response[horizon]
         self._state_target = np.kron(np.ones((horizon, 1)), np.eye(n)[soft])  # x_s of the soft states, per stage
         self._deviation = np.zeros(n + 1)  # ξ[0], reused
         count = soft.size
@@ -478,6 +487,7 @@ class LinearMPC:
         curvature = settings.weights.current + settings.weights.current_rate + float(b[:, 0] @ cost @ b[:, 0])
         hessian = sp.diags(np.r_[np.full(horizon, 2.0 * curvature), np.zeros(count)], format="csc")
         linear = np.r_[np.zeros(horizon), np.full(count, settings.soft_penalty)]
+        self._linear = linear
 
         scale, origin = model.state_scale[soft], model.operating_state[soft]
         limits = np.array([self.state_limits[name] for name in self.state_limits])
@@ -527,7 +537,7 @@ class LinearMPC:
         solution = self._target_map[:, :-1] @ -self._disturbance + self._target_map[:, -1] * offset
         return solution[:-1], float(solution[-1])
 
-    def step(self, state, reference: float) -> MPCStep:
+    def step(self, state, reference: float, preview=None) -> MPCStep:
         """One sample: update the disturbance estimate, solve the QP, return the first current.
 
         Parameters
@@ -536,6 +546,11 @@ class LinearMPC:
             Measured servo state, SI, ordered as the servo's ``state_names``.
         reference : float
             Position set-point, m, inside the position limits.
+        preview : array_like, shape (horizon,), optional
+            The reference at the next ``horizon`` samples, m (``settings.preview``): the stage costs
+            ``w_p·(p[k] − r[k])²`` and the terminal cost about the target of ``r[N]`` differ from those
+            about ``reference`` by terms linear in the predictions, so only the QP's linear term
+            changes (the Hessian stays the LQR's).
 
         Returns
         -------
@@ -574,7 +589,15 @@ class LinearMPC:
         np.subtract(high, current_free, out=self._upper[:horizon])
         np.subtract(self._state_low, state_free, out=self._lower[horizon:horizon + rows])
         np.subtract(self._state_high, state_free, out=self._upper[horizon + rows:horizon + 2 * rows])
-        self._solver.update(l=self._lower, u=self._upper)
+        if self.settings.preview and preview is not None:
+            shift = (np.asarray(preview, dtype=float).ravel() - reference) / model.state_scale[model.position_index]
+            if shift.shape != (horizon,) or not math.isfinite(shift.sum()):
+                raise ParameterError("preview", preview, f"{horizon} finite positions (m), one per stage", OWNER)
+            self._linear[:horizon] = (-2.0 * self.settings.weights.position * (shift[:-1] @ self._position_response)
+                                      + shift[-1] * self._terminal_preview)
+            self._solver.update(q=self._linear, l=self._lower, u=self._upper)
+        else:
+            self._solver.update(l=self._lower, u=self._upper)
         result = self._solver.solve(raise_error=False)
         info = result.info
         if info.status_val != osqp.SolverStatus.OSQP_SOLVED:
