@@ -197,6 +197,27 @@ def command_reproduce(arguments, terminal: Terminal) -> int:
                     for row in table) else 0
 
 
+def command_baseline(arguments, terminal: Terminal) -> int:
+    """Re-tune each design and compare with its committed baseline (exit 1 on drift); ``--update`` rewrites it."""
+    from workbench import baselines
+    from workbench.design import load_design
+    folder = Path(arguments.folder)
+    drifted = False
+    for name in arguments.designs:
+        design = load_design(name)
+        terminal.progress(f"tuning {design.name}")
+        tuned = baselines.tune(design)
+        if arguments.update:
+            terminal.out(f"{design.name}: wrote {baselines.update(design, tuned, folder)}")
+            continue
+        lines = baselines.drift(baselines.load(baselines.path_of(design, folder)), tuned)
+        drifted = drifted or bool(lines)
+        terminal.out(f"{design.name}: {'DRIFT' if lines else 'matches its baseline'}")
+        for line in lines:
+            terminal.out(f"  {line}")
+    return 1 if drifted else 0
+
+
 def command_report(arguments, terminal: Terminal) -> int:
     from workbench.report import write_report
     path = Path(arguments.results)
@@ -249,6 +270,13 @@ def build_parser() -> argparse.ArgumentParser:
     reproduce.add_argument("--no-report", action="store_true", help="print the rows only, write no reports")
     reproduce.add_argument("--quiet", action="store_true")
     reproduce.set_defaults(run=command_reproduce)
+    baseline = commands.add_parser("baseline", help="re-tune designs and compare with their committed tuned results")
+    baseline.add_argument("designs", nargs="+", help="TOML design files")
+    baseline.add_argument("--update", action="store_true", help="rewrite the baselines instead of comparing")
+    baseline.add_argument("--folder", default=str(Path("tuning") / "baselines"),
+                          help="baseline folder (default tuning/baselines/)")
+    baseline.add_argument("--quiet", action="store_true")
+    baseline.set_defaults(run=command_baseline)
     report = commands.add_parser("report", help="re-render index.html from a results.json")
     report.add_argument("results")
     report.add_argument("-o", "--output")
