@@ -57,7 +57,8 @@ def describe_contenders() -> list[str]:
     from workbench.design import CONTENDER_KEYS
     extra = {"adaptive_backstepping_sliding_mode": "bulk_modulus_range [Pa, Pa] (required), leakage_range [-, -]",
              "linear_mpc": "horizon (integer), preview (true/false), pressure_limits [Pa, Pa], position_limits [m, m]",
-             "nonlinear_mpc": "horizon (integer), substeps (integer), pressure_limits [Pa, Pa], position_limits [m, m]"}
+             "nonlinear_mpc": "horizon (integer), substeps (integer), preview (true/false), pressure_limits [Pa, Pa], "
+                              "position_limits [m, m]"}
     blocks = []
     for kind, keys in CONTENDER_KEYS.items():
         listed = ", ".join(f"{key} [{unit or '-'}]" for key, unit in keys.items())

@@ -499,7 +499,6 @@ def _contender(table: _Table) -> ContenderSettings:
         values["horizon"] = table.integer("horizon", 20, minimum=1)
         values["pressure_limits"] = table.pair("pressure_limits", "Pa", None)
         values["position_limits"] = table.pair("position_limits", "m", None)
-    if kind == "linear_mpc":
         values["preview"] = table.flag("preview", False)
     if kind == "nonlinear_mpc":
         values["substeps"] = table.integer("substeps", 4, minimum=1)

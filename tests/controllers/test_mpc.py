@@ -339,3 +339,16 @@ def test_a_preview_of_the_wrong_length_raises(servo, point):
     mpc = LinearMPC(servo, point, MPCSettings(preview=True, limits=BACKED_OFF))
     with pytest.raises(ParameterError, match="preview"):
         mpc.step(point.state, 0.5, preview=np.full(5, 0.5))
+
+
+def test_nonlinear_mpc_preview_cuts_the_tracking_error_of_a_sine(servo, point):
+    """The same sine under the nonlinear MPC (Ts 5 ms, horizon 10): the preview lowers the RMS error after 0.5 s
+    from 3.25 to 0.086 mm (measured, 38×; ≥ 5× asserted)."""
+    command = Sine(amplitude=0.02, frequency=2 * math.pi, offset=0.5, phase=-math.pi / 2)
+    errors = {}
+    for preview in (False, True):
+        settings = NMPCSettings(sample_time=5e-3, horizon=10, limits=BACKED_OFF, preview=preview)
+        response = simulate_receding_horizon(servo, NonlinearMPC(servo, point, settings), command, 1.0)
+        late = response.time >= 0.5
+        errors[preview] = np.sqrt(np.mean((response.output("position") - response.reference)[late] ** 2))
+    assert errors[True] < errors[False] / 5

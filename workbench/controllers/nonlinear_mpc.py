@@ -69,6 +69,9 @@ class NMPCSettings:
         Iteration limit of the NLP solver.
     tolerance : float
         Optimality tolerance of the NLP solver (scaled).
+    preview : bool
+        Use the future reference over the horizon (``step(..., preview=...)``): stage k's position
+        cost and the terminal target are about ``r[k]``.
     """
 
     sample_time: float = 5e-3
@@ -80,6 +83,7 @@ class NMPCSettings:
     solver: str = "sqpmethod"
     max_iter: int = 50
     tolerance: float = 1e-6
+    preview: bool = False
 
 
 @dataclass(frozen=True)
@@ -189,10 +193,11 @@ class NonlinearMPC:
         flow = ca.Function("rk4", [xs, us], [x])
 
         states, currents = ca.MX.sym("X", n, horizon + 1), ca.MX.sym("U", 1, horizon)
-        measured, reference, previous = ca.MX.sym("x0", n), ca.MX.sym("r"), ca.MX.sym("u_prev")
+        # the reference at samples 1 … N (all equal to the present one without preview)
+        measured, reference, previous = ca.MX.sym("x0", n), ca.MX.sym("r", horizon), ca.MX.sym("u_prev")
         setpoint = ca.DM(self._point.state / scale)
         hold = float(self._point.input[0]) / current_scale
-        target = ca.vertcat(setpoint[:position], reference, setpoint[position + 1:])
+        target = ca.vertcat(setpoint[:position], reference[horizon - 1], setpoint[position + 1:])
         _, terminal = model.lqr(weights)
         cost, constraints = 0, [states[:, 0] - measured]
         last = previous
@@ -200,7 +205,7 @@ class NonlinearMPC:
             cost += weights.current * (currents[k] - hold) ** 2 + weights.current_rate * (currents[k] - last) ** 2
             constraints.append(flow(states[:, k], currents[k]) - states[:, k + 1])
             if k + 1 < horizon:
-                cost += weights.position * (states[position, k + 1] - reference) ** 2
+                cost += weights.position * (states[position, k + 1] - reference[k]) ** 2
             last = currents[k]
         # the LQR ξ is in deviations over the scaled state: the NLP states are absolute over the scale
         tail = ca.vertcat(states[:, horizon] - target, currents[horizon - 1] - hold)
@@ -238,8 +243,10 @@ class NonlinearMPC:
         self._multipliers: tuple[np.ndarray, np.ndarray] | None = None
         self._previous_current = self._hold
 
-    def step(self, state, reference: float) -> NMPCStep:
+    def step(self, state, reference: float, preview=None) -> NMPCStep:
         """One sample: solve the NLP from the measured ``state`` (SI) for ``reference`` (m); return the first current.
+
+        ``preview`` (``settings.preview``) is the reference at the next ``horizon`` samples, m.
 
         Raises
         ------
@@ -256,7 +263,12 @@ class NonlinearMPC:
         x0 = measured / scale
         guess = self._guess.copy()
         guess[:n] = x0
-        arguments = {"x0": guess, "p": np.concatenate([x0, [reference / scale[position], self._previous_current]]),
+        ahead = np.full(horizon, reference)
+        if self.settings.preview and preview is not None:
+            ahead = np.asarray(preview, dtype=float).ravel()
+            if ahead.shape != (horizon,) or not np.all(np.isfinite(ahead)):
+                raise ParameterError("preview", preview, f"{horizon} finite positions (m), one per stage", OWNER)
+        arguments = {"x0": guess, "p": np.concatenate([x0, ahead / scale[position], [self._previous_current]]),
                      "lbx": self._lbx, "ubx": self._ubx, "lbg": 0.0, "ubg": 0.0}
         if self._multipliers is not None:
             arguments["lam_x0"], arguments["lam_g0"] = self._multipliers
