@@ -12,6 +12,7 @@ from types import SimpleNamespace
 import casadi as ca
 import pytest
 
+from workbench.analysis.comparison import with_model_errors
 from workbench.analysis.references import Sine
 from workbench.analysis.tracking import simulate_tracking, tracking_metrics
 from workbench.controllers import PID, ServoController
@@ -192,3 +193,16 @@ class _BrokenProfile:
 def test_rollout_that_is_not_finite_raises_convergence_error():
     with pytest.raises(ConvergenceError, match="not finite"):
         TUNER.tune(SERVO, pid(0.8), _BrokenProfile())
+
+
+def test_robust_tuning_certifies_every_plant():
+    """BSMC tuned over the nominal servo and two ±30 % plants (βe and leakage): one certificate per extra plant,
+    and the requested-vs-achieved rows (no worse than the start) hold on each."""
+    plants = (with_model_errors(SERVO, 1.3, 0.7), with_model_errors(SERVO, 0.7, 1.3))
+    start = BacksteppingSlidingMode(model=SERVO, reference=SINE, bounds=BOUNDS, **POOR)
+    result = RolloutTuner(horizon=0.5, sample_time=2e-3, substeps=4).tune(SERVO, start, plants=plants)
+    assert len(result.scenario_certified) == 2
+    assert result.success, result.message
+    assert all(c.rms_error < result.initial_certified.rms_error / 10 for c in result.scenario_certified)
+    assert sum(row["quantity"].startswith("rms_error") for row in result.requested_vs_achieved()) == 3
+    assert RolloutResult.from_json(result.to_json()) == result

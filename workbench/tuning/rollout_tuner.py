@@ -139,7 +139,8 @@ class RolloutResult:
     rollout_objective, initial_rollout_objective : float
         The rollout's objective ``J`` (module docstring) at the solution and at the start, m²·s.
     rollout_ise : float
-        The ISE term of the rollout at the solution, m²·s, to compare with ``certified.ise``.
+        The ISE term of the rollout at the solution, m²·s (summed over the plants), to compare with
+        ``certified.ise`` (and the ``scenario_certified`` ISEs).
     certified, initial_certified : TrackingCertificate
         The tuned and the starting design on the CVODES simulation.
     current_limit : float
@@ -151,6 +152,9 @@ class RolloutResult:
     substeps : int
         RK4 steps per sample of the final rollout (more than requested when the tuned loop is faster
         than the requested step resolves).
+    scenario_certified : tuple of TrackingCertificate
+        The tuned design on each extra plant of ``tune(..., plants=...)`` (the robustness check);
+        every requested-vs-achieved row must hold on them too.
     """
 
     success: bool
@@ -168,6 +172,7 @@ class RolloutResult:
     target_rms_error: float | None
     at_bounds: tuple[str, ...]
     substeps: int
+    scenario_certified: tuple[TrackingCertificate, ...] = ()
 
     @property
     def improvement(self) -> float:
@@ -177,14 +182,19 @@ class RolloutResult:
     def requested_vs_achieved(self) -> list[dict]:
         """Rows {quantity, requested, achieved, unit, passed}, achieved values from the certified simulation."""
         requested = self.initial_certified.rms_error if self.target_rms_error is None else self.target_rms_error
-        return [
-            {"quantity": "rms_error", "requested": requested, "achieved": self.certified.rms_error, "unit": "m",
-             "passed": self.certified.rms_error <= requested},
-            {"quantity": "peak_command", "requested": self.current_limit, "achieved": self.certified.peak_command,
-             "unit": "A", "passed": self.certified.peak_command <= self.current_limit},
-            {"quantity": "locally_stable", "requested": True, "achieved": self.certified.locally_stable, "unit": "",
-             "passed": self.certified.locally_stable},
-        ]
+        rows = []
+        for label, certificate in (("", self.certified), *((f" @ plant {k + 1}", c) for k, c in
+                                                           enumerate(self.scenario_certified))):
+            rows += [
+                {"quantity": "rms_error" + label, "requested": requested, "achieved": certificate.rms_error,
+                 "unit": "m", "passed": certificate.rms_error <= requested},
+                {"quantity": "peak_command" + label, "requested": self.current_limit,
+                 "achieved": certificate.peak_command, "unit": "A",
+                 "passed": certificate.peak_command <= self.current_limit},
+                {"quantity": "locally_stable" + label, "requested": True, "achieved": certificate.locally_stable,
+                 "unit": "", "passed": certificate.locally_stable},
+            ]
+        return rows
 
     def to_json(self) -> str:
         """JSON text (non-finite numbers as strings "inf", "-inf", "nan")."""
@@ -195,6 +205,7 @@ class RolloutResult:
         data = restore_json(json.loads(text))
         for name in ("certified", "initial_certified"):
             data[name] = TrackingCertificate(**data[name])
+        data["scenario_certified"] = tuple(TrackingCertificate(**c) for c in data.get("scenario_certified", ()))
         data["at_bounds"] = tuple(data["at_bounds"])
         return cls(**data)
 
@@ -379,7 +390,7 @@ class RolloutTuner:
 
     # -- the driver ------------------------------------------------------------------------------------
     def tune(self, servo: ValveControlledServo, controller: Controller, reference: Profile | None = None, *,
-             load_force: Profile = Constant(0.0)) -> RolloutResult:
+             load_force: Profile = Constant(0.0), plants: tuple[ValveControlledServo, ...] = ()) -> RolloutResult:
         """Tune ``controller``'s bounded parameters on ``servo`` tracking ``reference``, then certify.
 
         Parameters
@@ -393,6 +404,10 @@ class RolloutTuner:
             carries one (the backstepping controllers).
         load_force : profile
             External load force, N.
+        plants : tuple of ValveControlledServo
+            Further plants (model errors, other operating conditions) the design must also serve: the
+            objective sums the rollouts on ``servo`` and on each, and each is certified
+            (``scenario_certified``).
 
         Returns
         -------
@@ -417,8 +432,8 @@ class RolloutTuner:
             raise ParameterError("servo.amplifier_gain", servo.amplifier_gain,
                                  "None (the controller drives the current)", OWNER)
         limit = self.current_limit or servo.valve.rated_current
-        loop = _closed_loop(servo, controller, reference, load_force, limit)
-        stable = _stable_step(loop, scaling.start)
+        loops = [_closed_loop(plant, controller, reference, load_force, limit) for plant in (servo, *plants)]
+        stable = min(_stable_step(loop, scaling.start) for loop in loops)
         if self.step > stable:
             raise ParameterError("sample_time/substeps", self.step,
                                  f"<= {stable:.3g} s, {STEP_FACTOR:g}/|λ|max of the closed loop linearized at the "
@@ -427,14 +442,14 @@ class RolloutTuner:
         lower, upper = scaling.z_bounds
         substeps, z_best, iterations = self.substeps, z0, 0
         for refinement in range(MAX_REFINEMENTS + 1):
-            evaluate = self._objective(loop, scaling, substeps)
+            evaluate = self._objective(loops, scaling, substeps)
             initial_objective = float(evaluate(z0)[0])
             if not math.isfinite(initial_objective):
                 raise ConvergenceError(f"{OWNER}: the rollout of the starting design is not finite "
                                        f"(step {self.sample_time / substeps:g} s); check the starting gains")
             z_best, stats = self._solve(evaluate, initial_objective, z_best, lower, upper)
             iterations += int(stats.get("iter_count", 0))
-            stable = _stable_step(loop, scaling.values(z_best))
+            stable = min(_stable_step(loop, scaling.values(z_best)) for loop in loops)
             needed = math.ceil(self.sample_time / stable)
             if needed <= substeps or refinement == MAX_REFINEMENTS:
                 break
@@ -445,6 +460,7 @@ class RolloutTuner:
         start = dict(zip(scaling.names, scaling.start.tolist()))
         initial_certificate = self._certify(servo, controller.with_values(start), reference, load_force)
         certificate = self._certify(servo, tuned, reference, load_force)
+        scenario_certificates = tuple(self._certify(plant, tuned, reference, load_force) for plant in plants)
         margin = np.minimum(z_best - lower, upper - z_best)
         at_bounds = tuple(scaling.names[k] for j, k in enumerate(scaling.tunable)
                           if margin[j] <= BOUND_TOLERANCE * max(1.0, abs(z_best[j])))
@@ -453,7 +469,7 @@ class RolloutTuner:
             iterations=iterations, wall_time_s=0.0, rollout_objective=final_objective,
             initial_rollout_objective=initial_objective, rollout_ise=rollout_ise, certified=certificate,
             initial_certified=initial_certificate, current_limit=float(limit), target_rms_error=self.target_rms_error,
-            at_bounds=at_bounds, substeps=substeps)
+            at_bounds=at_bounds, substeps=substeps, scenario_certified=scenario_certificates)
         converged = bool(stats.get("success", False))
         failed = [row["quantity"] for row in result.requested_vs_achieved() if not row["passed"]]
         message = (f"IPOPT: {stats.get('return_status', 'unknown')}; certified RMS error "
@@ -483,10 +499,12 @@ class RolloutTuner:
                                  f"{carried!r} (its feed-forward is built on it)", OWNER)
         return carried if reference is None else reference
 
-    def _objective(self, loop: _ClosedLoop, scaling: _Scaling, substeps: int) -> ca.Function:
-        """``z -> (J, ∫e² dt)`` of the rollout with ``substeps`` RK4 steps per sample (module docstring)."""
+    def _objective(self, loops: list, scaling: _Scaling, substeps: int) -> ca.Function:
+        """``z -> (J, ∫e² dt)`` of the rollouts (summed over the plants) with ``substeps`` RK4 steps per sample."""
         z = ca.MX.sym("z", len(scaling.tunable))
-        terms = self._rollout(loop, ca.vertcat(*scaling.values(z)), substeps)
+        parameters = ca.vertcat(*scaling.values(z))
+        per_plant = [self._rollout(loop, parameters, substeps) for loop in loops]
+        terms = [sum(terms[k] for terms in per_plant) for k in range(3)]
         objective = terms[0] + self.current_weight * terms[1] + self.overcurrent_weight * terms[2]
         return ca.Function("objective", [z], [objective, terms[0]])
 
