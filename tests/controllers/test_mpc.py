@@ -6,6 +6,7 @@ of the comparison is computed in this file with ``control.dlqr`` on the MPC's ow
 and weights, so the two differ only by the constraints.
 """
 
+import dataclasses
 import math
 from dataclasses import dataclass
 
@@ -322,33 +323,24 @@ def test_nmpc_bad_solver_name_raises(servo, point):
         NonlinearMPC(servo, point, NMPCSettings(solver="snopt"))
 
 
-def test_reference_preview_cuts_the_tracking_error_of_a_sine(servo, point):
-    """20 mm at 1 Hz about 0.5 m: with the next 20 samples (40 ms) of the reference the RMS error after 0.5 s
-    falls from 2.76 to 0.12 mm (measured, 23×; ≥ 10× asserted)."""
+@pytest.mark.parametrize("controller, settings, duration, factor", [
+    (LinearMPC, MPCSettings(sample_time=2e-3, horizon=20, limits=BACKED_OFF), 1.5, 10),
+    (NonlinearMPC, NMPCSettings(sample_time=5e-3, horizon=10, limits=BACKED_OFF), 1.0, 5),
+], ids=["linear", "nonlinear"])
+def test_reference_preview_cuts_the_tracking_error_of_a_sine(servo, point, controller, settings, duration, factor):
+    """20 mm at 1 Hz about 0.5 m, RMS error after 0.5 s without → with the reference over the horizon: linear MPC
+    (40 ms ahead) 2.76 → 0.12 mm (23×, ≥ 10× asserted); nonlinear MPC (50 ms ahead) 3.25 → 0.086 mm (38×, ≥ 5×)."""
     command = Sine(amplitude=0.02, frequency=2 * math.pi, offset=0.5, phase=-math.pi / 2)
     errors = {}
     for preview in (False, True):
-        settings = MPCSettings(sample_time=2e-3, horizon=20, limits=BACKED_OFF, preview=preview)
-        response = simulate_receding_horizon(servo, LinearMPC(servo, point, settings), command, 1.5)
+        mpc = controller(servo, point, dataclasses.replace(settings, preview=preview))
+        response = simulate_receding_horizon(servo, mpc, command, duration)
         late = response.time >= 0.5
         errors[preview] = np.sqrt(np.mean((response.output("position") - response.reference)[late] ** 2))
-    assert errors[True] < errors[False] / 10
+    assert errors[True] < errors[False] / factor
 
 
 def test_a_preview_of_the_wrong_length_raises(servo, point):
     mpc = LinearMPC(servo, point, MPCSettings(preview=True, limits=BACKED_OFF))
     with pytest.raises(ParameterError, match="preview"):
         mpc.step(point.state, 0.5, preview=np.full(5, 0.5))
-
-
-def test_nonlinear_mpc_preview_cuts_the_tracking_error_of_a_sine(servo, point):
-    """The same sine under the nonlinear MPC (Ts 5 ms, horizon 10): the preview lowers the RMS error after 0.5 s
-    from 3.25 to 0.086 mm (measured, 38×; ≥ 5× asserted)."""
-    command = Sine(amplitude=0.02, frequency=2 * math.pi, offset=0.5, phase=-math.pi / 2)
-    errors = {}
-    for preview in (False, True):
-        settings = NMPCSettings(sample_time=5e-3, horizon=10, limits=BACKED_OFF, preview=preview)
-        response = simulate_receding_horizon(servo, NonlinearMPC(servo, point, settings), command, 1.0)
-        late = response.time >= 0.5
-        errors[preview] = np.sqrt(np.mean((response.output("position") - response.reference)[late] ** 2))
-    assert errors[True] < errors[False] / 5
