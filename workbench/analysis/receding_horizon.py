@@ -18,11 +18,9 @@ import casadi as ca
 import numpy as np
 
 from workbench.analysis.references import Constant, Profile
-from workbench.analysis.simulation import TimeResponse
-from workbench.errors import ParameterError
+from workbench.analysis.simulation import TimeResponse, start_point
 from workbench.plants.base import OperatingPoint
 from workbench.plants.servo import ValveControlledServo
-from workbench.plants.validation import require_positive
 
 OWNER = "simulate_receding_horizon"
 
@@ -121,17 +119,8 @@ def simulate_receding_horizon(
     >>> abs(response.step_metrics(0.5, 0.51).steady_state_error) < 1e-6  # m
     True
     """
-    require_positive(OWNER, "duration", duration, "s")
-    if servo.input_names[0] != "current":
-        raise ParameterError("servo.amplifier_gain", servo.amplifier_gain, "None (the controller drives the current)",
-                             OWNER)
     step = controller.sample_time
-    if step > duration:
-        raise ParameterError("sample_time", step, f"<= the duration {duration:g} s", OWNER)
-    if initial is None:
-        before = -1e-12  # just before t = 0, so a step at t = 0 starts from its initial value
-        initial = servo.operating_point(position=float(reference.value(before)),
-                                        load_force=float(load_force.value(before)))
+    initial = start_point(OWNER, servo, reference, load_force, duration, step, initial)
     count = int(np.floor(duration / step + 1e-9))
     times = np.arange(count + 1) * step
     scale = servo.state_scale

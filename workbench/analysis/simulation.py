@@ -107,7 +107,12 @@ class TimeResponse:
         )
 
 
-def _signals(servo: ValveControlledServo, controller: Controller, outputs, reference):
+#: the instant the start of a run is taken at: just before t = 0, so a step at t = 0 starts from its initial value
+BEFORE = -1e-12
+
+
+def controller_signals(servo: ValveControlledServo, controller: Controller, outputs, reference):
+    """The controller's signals, in its order (reference first), from the plant ``outputs`` (numbers or CasADi)."""
     values = {name: outputs[servo.output_names.index(name)] for name in controller.signals if name != "reference"}
     values["reference"] = reference
     return ca.vertcat(*[values[name] for name in controller.signals])
@@ -151,17 +156,8 @@ def simulate(
     -------
     TimeResponse
     """
-    owner = "simulate"
-    require_positive(owner, "duration", duration, "s")
-    if servo.input_names[0] != "current":
-        raise ParameterError("servo.amplifier_gain", servo.amplifier_gain, "None (the controller drives the current)",
-                             owner)
-    if controller.sampled and controller.sample_time > duration:
-        raise ParameterError("sample_time", controller.sample_time, f"<= the duration {duration:g} s", owner)
-    if initial is None:
-        before = -1e-12  # just before t = 0, so a step at t = 0 starts from its initial value
-        initial = servo.operating_point(position=float(reference.value(before)),
-                                        load_force=float(load_force.value(before)))
+    initial = start_point("simulate", servo, reference, load_force, duration,
+                          controller.sample_time if controller.sampled else None, initial)
     scale = servo.state_scale
     n, m = len(servo.state_names), len(controller.state_names)
     p = controller.parameter_vector
@@ -170,11 +166,11 @@ def simulate(
     x = xs * scale  # integrate scaled plant states
     force = load_force.value(t)
     outputs = servo.function(x, ca.vertcat(0.0, force))[1]
-    signals = _signals(servo, controller, outputs, reference.value(t))
+    signals = controller_signals(servo, controller, outputs, reference.value(t))
     controller_next, current, _ = controller.function(xc, signals, p)
     plant_rate = servo.function(x, ca.vertcat(current, force))[0] / scale
     options = {"abstol": atol, "reltol": rtol, "max_num_steps": 100000}
-    start = np.concatenate([initial.state / scale, _controller_at_rest(servo, controller, initial, reference, load_force)])
+    start = start_state(servo, controller, initial, reference, load_force)
     if controller.sampled:
         trajectory, times = _rollout_sampled(servo, controller, reference, load_force, duration, start, options)
     else:
@@ -184,12 +180,32 @@ def simulate(
     return _response(servo, controller, reference, load_force, times, trajectory)
 
 
-def _controller_at_rest(servo, controller, initial: OperatingPoint, reference: Profile, load_force: Profile):
-    """The controller's :meth:`initial_state` for the signals just before t = 0 (plant at ``initial``)."""
-    before = -1e-12
-    outputs = servo.function(initial.state, ca.vertcat(0.0, float(load_force.value(before))))[1]
-    signals = _signals(servo, controller, outputs, float(reference.value(before)))
-    return np.asarray(controller.initial_state(np.asarray(signals, dtype=float).ravel()), dtype=float)
+def start_point(owner: str, servo: ValveControlledServo, reference: Profile, load_force: Profile, duration: float,
+                sample_time: float | None, initial: OperatingPoint | None) -> OperatingPoint:
+    """Check a closed-loop run and return where the plant starts: ``initial``, or by default the steady state at
+    the reference's and the load's values just before t = 0 (so a step at t = 0 starts from its initial value)."""
+    require_positive(owner, "duration", duration, "s")
+    if servo.input_names[0] != "current":
+        raise ParameterError("servo.amplifier_gain", servo.amplifier_gain, "None (the controller drives the current)",
+                             owner)
+    if sample_time is not None and sample_time > duration:
+        raise ParameterError("sample_time", sample_time, f"<= the duration {duration:g} s", owner)
+    return initial if initial is not None else rest_point(servo, reference, load_force)
+
+
+def rest_point(servo: ValveControlledServo, reference: Profile, load_force: Profile) -> OperatingPoint:
+    """The steady state at the reference's and the load's values just before t = 0."""
+    return servo.operating_point(position=float(reference.value(BEFORE)), load_force=float(load_force.value(BEFORE)))
+
+
+def start_state(servo: ValveControlledServo, controller: Controller, initial: OperatingPoint, reference: Profile,
+                load_force: Profile) -> np.ndarray:
+    """Scaled plant states at ``initial`` and the controller's :meth:`initial_state` for the signals just before
+    t = 0: the start vector of the closed-loop ODE."""
+    outputs = servo.function(initial.state, ca.vertcat(0.0, float(load_force.value(BEFORE))))[1]
+    signals = controller_signals(servo, controller, outputs, float(reference.value(BEFORE)))
+    at_rest = np.asarray(controller.initial_state(np.asarray(signals, dtype=float).ravel()), dtype=float)
+    return np.concatenate([initial.state / servo.state_scale, at_rest])
 
 
 def _integrate_continuous(dae, reference, load_force, duration, start, options, interval):
@@ -218,7 +234,7 @@ def _rollout_sampled(servo, controller, reference, load_force, duration, start, 
     plant, ctrl = augmented[:n], augmented[n:]
     force = load_force.value(time)
     outputs = servo.function(plant * scale, ca.vertcat(0.0, force))[1]
-    signals = _signals(servo, controller, outputs, reference.value(time))
+    signals = controller_signals(servo, controller, outputs, reference.value(time))
     ctrl_next, current, _ = controller.function(ctrl, signals, controller.parameter_vector)
     plant_next = flow(x0=plant, p=ca.vertcat(current, force))["xf"]
     one = ca.Function("sample", [augmented, time], [ca.vertcat(plant_next, ctrl_next)])
@@ -236,7 +252,7 @@ def _response(servo, controller, reference, load_force, times, trajectory) -> Ti
     x, xc, t = ca.SX.sym("x", n), ca.SX.sym("xc", len(controller.state_names)), ca.SX.sym("t")
     force, ref = load_force.value(t), reference.value(t)
     measured = servo.function(x, ca.vertcat(0.0, force))[1]
-    current = controller.function(xc, _signals(servo, controller, measured, ref), controller.parameter_vector)[1]
+    current = controller.function(xc, controller_signals(servo, controller, measured, ref), controller.parameter_vector)[1]
     outputs = servo.function(x, ca.vertcat(current, force))[1]
     evaluate = ca.Function("along", [x, xc, t], [ca.vertcat(current, force, ref), outputs]).map(len(times))
     signals, outputs = (np.asarray(v).T for v in evaluate(states.T, trajectory[:, n:].T, np.reshape(times, (1, -1))))

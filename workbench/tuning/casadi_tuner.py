@@ -29,7 +29,10 @@ from workbench.specs.base import Proxy
 from workbench.tuning.problem import TuningProblem, TuningResult
 from workbench.tuning.gain_ray import BACK_OFF, margin_limited_factor, scales_linearly
 from workbench.tuning.nlp import NonlinearProgram, Solution
+from workbench.tuning.scaling import ParameterScaling
 from workbench.tuning.symbolic_loop import symbolic_loop
+
+OWNER = "CasadiTuner"
 
 #: spec kinds a compromise must not trade away: their elastic slacks cost this much more
 SAFETY = ("gain_margin", "phase_margin", "disk_margin", "sensitivity_peak")
@@ -93,44 +96,16 @@ class CasadiTuner:
         self.soft_weight = soft_weight
         self.initial_margin = initial_margin
 
-    # -- parameter scaling ---------------------------------------------------------------------
-    @staticmethod
-    def _scaling(problem: TuningProblem):
-        parameters = problem.controller.parameters
-        tunable = [k for k, p in enumerate(parameters) if p.tunable]
-        logs = [parameters[k].lower > 0 for k in tunable]
-        return parameters, tunable, logs
-
-    @staticmethod
-    def _to_values(z, parameters, tunable, logs):
-        values = [p.value for p in parameters]
-        for j, (k, log) in enumerate(zip(tunable, logs)):
-            p = parameters[k]
-            values[k] = ca.exp(z[j]) if log else p.lower + (p.upper - p.lower) * z[j]
-        return values
-
-    @staticmethod
-    def _to_z(values, parameters, tunable, logs) -> np.ndarray:
-        z = []
-        for k, log in zip(tunable, logs):
-            p = parameters[k]
-            v = min(max(values[k], p.lower), p.upper)
-            z.append(math.log(v) if log else (v - p.lower) / (p.upper - p.lower))
-        return np.array(z)
-
     # -- the NLP -----------------------------------------------------------------------------------
     def _build(self, problem: TuningProblem, start: np.ndarray, margin: float, elastic: bool,
                evidences=None, loops: _Loops | None = None) -> _Built:
-        parameters, tunable, logs = self._scaling(problem)
-        design = replace(problem.controller, sample_time=None).with_values(
-            {p.name: float(v) for p, v in zip(parameters, start)})
+        scaling = ParameterScaling.of(problem.controller, OWNER)
+        design = replace(problem.controller, sample_time=None).with_values(dict(zip(scaling.names, map(float, start))))
         nlp = NonlinearProgram()
-        lower = [math.log(parameters[k].lower) if log else 0.0 for k, log in zip(tunable, logs)]
-        upper = [math.log(parameters[k].upper) if log else 1.0 for k, log in zip(tunable, logs)]
-        z = nlp.variable(len(tunable), self._to_z(start, parameters, tunable, logs), lower, upper)
+        z = nlp.variable(len(scaling.tunable), scaling.z(start), *scaling.z_bounds)
         loops = loops or _Loops(problem, start)
         p_sym = loops.symbol
-        values = ca.vertcat(*self._to_values(z, parameters, tunable, logs))
+        values = ca.vertcat(*scaling.values(z))
         hard, slacks, penalties, gains, windows = [], [], [], [], []
         evidences = evidences or tuple(scenario.evidence(design, simulate_step=False) for scenario in problem.scenarios)
         for scenario, evidence, loop in zip(problem.scenarios, evidences, loops.loops):
@@ -160,7 +135,7 @@ class CasadiTuner:
                         else:
                             penalties.append(slack)
             gains.append(self._objective_term(problem, loop, evidence, p_sym, values))
-        objective, scale = self._combine(problem, nlp, z, self._to_z(start, parameters, tunable, logs), gains)
+        objective, scale = self._combine(problem, nlp, z, scaling.z(start), scaling.z_bounds[0], gains)
         cost = objective / scale
         if penalties:
             cost = cost + self.soft_weight * ca.sum1(ca.vertcat(*penalties))
@@ -198,15 +173,14 @@ class CasadiTuner:
         return ca.substitute(expression, p_sym, values)
 
     @staticmethod
-    def _combine(problem, nlp, z, start_z, terms):
+    def _combine(problem, nlp, z, start_z, lowest_z, terms):
         """The objective to minimise: −(worst K_v), the summed ISE, or the scaled distance to the lower bounds.
 
         Returns the objective and its magnitude at the start, by which the cost is divided so that
         IPOPT's first steps in log-gain space stay of order one whatever the objective's units.
         """
         if problem.objective.kind == "gains":
-            tunable = [p for p in problem.controller.parameters if p.tunable]
-            return ca.sumsqr(z - ca.DM([math.log(p.lower) if p.lower > 0 else 0.0 for p in tunable])), 1.0
+            return ca.sumsqr(z - ca.DM(lowest_z)), 1.0
         at_start = [float(ca.Function("term", [z], [term])(start_z)) for term in terms]
         if problem.objective.kind == "loop_gain":
             worst = nlp.variable(1, min(at_start))
@@ -219,9 +193,10 @@ class CasadiTuner:
     def tune(self, problem: TuningProblem) -> TuningResult:
         """Tune, certify, retry; see the module docstring."""
         clock = time.perf_counter()
-        parameters, tunable, logs = self._scaling(problem)
-        start = np.array([p.value for p in parameters], dtype=float)
-        starts = [start] + self._random_starts(problem, start)
+        scaling = ParameterScaling.of(problem.controller, OWNER)
+        names, start = scaling.names, scaling.start
+        generator = np.random.default_rng(problem.seed)
+        starts = [start] + [scaling.draw(generator) for _ in range(problem.multistart)]
         best, iterations, retries = None, 0, 0
         for initial in starts:
             loops = _Loops(problem, initial)
@@ -232,12 +207,12 @@ class CasadiTuner:
                 evidences = None
                 solution = built.solve()
                 iterations += solution.iterations
-                values = self._solution_values(solution, built, parameters, tunable, logs)
+                values = np.array(scaling.values(solution.value(built.z)))
                 if not solution.success:
                     # a crossover the proxies pinned may have vanished: rebuild at the last iterate
                     retries += 1
                     continue
-                controller = problem.controller.with_values(dict(zip([p.name for p in parameters], values)))
+                controller = problem.controller.with_values(dict(zip(names, values)))
                 certificate = problem.evidences(controller)
                 verdicts = problem.certify(controller, certificate)
                 if not controller.sampled and not problem.needs_simulation:
@@ -258,7 +233,7 @@ class CasadiTuner:
         passed, objective, values, verdicts, active = best
         return TuningResult(
             success=True, message="every hard spec certified met",
-            values=dict(zip([p.name for p in parameters], map(float, values))), verdicts=verdicts,
+            values=dict(zip(names, map(float, values))), verdicts=verdicts,
             iterations=iterations, wall_time_s=time.perf_counter() - clock,
             objective=self._reported_objective(problem, objective), active_constraints=active, retries=retries)
 
@@ -273,15 +248,15 @@ class CasadiTuner:
         margins = (limits.get("gain_margin"), limits.get("phase_margin"))
         if problem.objective.kind != "loop_gain" or margins == (None, None) or problem.controller.sampled:
             return start, None
-        parameters, tunable, _ = self._scaling(problem)
+        scaling = ParameterScaling.of(problem.controller, OWNER)
+        tunable = list(scaling.tunable)
         evidences = tuple(scenario.evidence(problem.controller.with_values(
-            {p.name: float(v) for p, v in zip(parameters, start)}), simulate_step=False)
-            for scenario in problem.scenarios)
+            dict(zip(scaling.names, map(float, start)))), simulate_step=False) for scenario in problem.scenarios)
         probe = np.logspace(-1, 3, 5)
         if not all(scales_linearly(loop, loops.symbol, start, tunable, probe) for loop in loops.loops):
             return start, evidences
         factor = BACK_OFF * min(margin_limited_factor(e.analysis.loop.open_loop, *margins) for e in evidences)
-        factor = min(factor, min(parameters[k].upper / start[k] for k in tunable if start[k] > 0))
+        factor = min(factor, min(high / start[k] for k, high in zip(tunable, scaling.upper) if start[k] > 0))
         if not math.isfinite(factor) or factor < 1.001:
             # a start that violates the margins is left to the solver: scaled down, its crossovers would
             # have to climb back a factor two per round
@@ -289,10 +264,6 @@ class CasadiTuner:
         scaled = np.array(start, dtype=float)
         scaled[tunable] *= factor
         return scaled, None
-
-    def _solution_values(self, solution, built, parameters, tunable, logs) -> np.ndarray:
-        z = solution.value(built.z)
-        return np.array([float(v) for v in self._to_values(z, parameters, tunable, logs)])
 
     @staticmethod
     def _reported_objective(problem, objective: float) -> float:
@@ -321,28 +292,15 @@ class CasadiTuner:
                 names.append(name)
         return tuple(names)
 
-    def _random_starts(self, problem: TuningProblem, start: np.ndarray) -> list[np.ndarray]:
-        parameters, tunable, logs = self._scaling(problem)
-        generator = np.random.default_rng(problem.seed)
-        starts = []
-        for _ in range(problem.multistart):
-            values = start.copy()
-            for k, log in zip(tunable, logs):
-                p = parameters[k]
-                values[k] = (math.exp(generator.uniform(math.log(p.lower), math.log(p.upper))) if log
-                             else generator.uniform(p.lower, p.upper))
-            starts.append(values)
-        return starts
-
     def _infeasible(self, problem, best, start, iterations, retries, clock) -> TuningResult:
         """The elastic problem: the best compromise and the hard specs that conflict."""
-        parameters, tunable, logs = self._scaling(problem)
+        scaling = ParameterScaling.of(problem.controller, OWNER)
         values = best[2] if best is not None else start
         built = self._build(problem, values, 0.0, elastic=True)
         solution = built.solve()
         iterations += solution.iterations
-        values = self._solution_values(solution, built, parameters, tunable, logs)
-        controller = problem.controller.with_values(dict(zip([p.name for p in parameters], values)))
+        values = np.array(scaling.values(solution.value(built.z)))
+        controller = problem.controller.with_values(dict(zip(scaling.names, values)))
         verdicts = problem.certify(controller)
         violated = sorted({f"{v.kind} @ {v.scenario}" for v in verdicts if v.hard and not v.passed})
         binding = sorted({name for name, slack, g, _ in built.slacks
@@ -352,7 +310,7 @@ class CasadiTuner:
                    f"and violates {', '.join(violated) or 'none (certificate)'}"
                    + (f", limited by {', '.join(binding)}" if binding else ""))
         return TuningResult(
-            success=False, message=message, values=dict(zip([p.name for p in parameters], map(float, values))),
+            success=False, message=message, values=dict(zip(scaling.names, map(float, values))),
             verdicts=verdicts, iterations=iterations, wall_time_s=time.perf_counter() - clock,
             objective=self._reported_objective(problem, solution.scalar(built.objective_value)),
             conflicting=conflicting, retries=retries)

@@ -52,13 +52,14 @@ import numpy as np
 
 from workbench.analysis.closed_loop import analyse_loop
 from workbench.analysis.references import Constant, Profile
-from workbench.analysis.simulation import TimeResponse, simulate
+from workbench.analysis.simulation import TimeResponse, controller_signals, rest_point, simulate, start_state
 from workbench.analysis.tracking import tracking_metrics
 from workbench.controllers.protocol import Controller
 from workbench.errors import ConvergenceError, ParameterError
 from workbench.plants.servo import ValveControlledServo
 from workbench.plants.validation import require_non_negative, require_positive
 from workbench.serialization import finite_json, restore_json
+from workbench.tuning.scaling import ParameterScaling
 
 OWNER = "RolloutTuner"
 STEP_FACTOR = 0.5
@@ -211,57 +212,6 @@ class RolloutResult:
 
 
 @dataclass(frozen=True)
-class _Scaling:
-    """Tunable parameters and their map between values and the IPOPT variables ``z``."""
-
-    names: tuple[str, ...]
-    start: np.ndarray            # all parameter values (tunable ones clipped into their bounds)
-    tunable: tuple[int, ...]     # indices into ``names``
-    lower: np.ndarray            # bounds of the tunable ones, SI
-    upper: np.ndarray
-
-    @property
-    def logs(self) -> np.ndarray:
-        return self.lower > 0
-
-    def values(self, z):
-        """All parameter values for the variables ``z`` (numbers or CasADi)."""
-        values = [float(v) for v in self.start]
-        for j, k in enumerate(self.tunable):
-            low, high = self.lower[j], self.upper[j]
-            values[k] = ca.exp(z[j]) if self.logs[j] else low + (high - low) * z[j]
-        return values
-
-    def z(self, values: np.ndarray) -> np.ndarray:
-        picked = np.asarray(values, dtype=float)[list(self.tunable)]
-        return np.where(self.logs, np.log(np.where(self.logs, picked, 1.0)),
-                        (picked - self.lower) / (self.upper - self.lower))
-
-    @property
-    def z_bounds(self) -> tuple[np.ndarray, np.ndarray]:
-        safe = lambda v: np.log(np.where(self.logs, v, 1.0))  # noqa: E731
-        return np.where(self.logs, safe(self.lower), 0.0), np.where(self.logs, safe(self.upper), 1.0)
-
-
-def _scaling(controller: Controller) -> _Scaling:
-    """Check the parameters and build the variable map (raises :class:`ParameterError`)."""
-    parameters = tuple(controller.parameters)
-    tunable = tuple(k for k, p in enumerate(parameters) if p.tunable)
-    if not tunable:
-        raise ParameterError("parameters", [p.name for p in parameters],
-                             "at least one parameter with tuning bounds (lower, upper)", OWNER)
-    for k in tunable:
-        p = parameters[k]
-        if p.upper is None or not (math.isfinite(p.lower) and math.isfinite(p.upper)) or not p.lower < p.upper:
-            raise ParameterError(f"bounds of {p.name}", (p.lower, p.upper), "finite with lower < upper", OWNER)
-    lower = np.array([parameters[k].lower for k in tunable], dtype=float)
-    upper = np.array([parameters[k].upper for k in tunable], dtype=float)
-    start = np.array([p.value for p in parameters], dtype=float)
-    start[list(tunable)] = np.clip(start[list(tunable)], lower, upper)
-    return _Scaling(tuple(p.name for p in parameters), start, tunable, lower, upper)
-
-
-@dataclass(frozen=True)
 class _ClosedLoop:
     """The closed loop in scaled plant states and controller states ``w``, as SX functions of (w, t, p)."""
 
@@ -278,7 +228,7 @@ def _closed_loop(servo: ValveControlledServo, controller: Controller, reference:
     w, t, p = ca.SX.sym("w", n + m), ca.SX.sym("t"), ca.SX.sym("p", len(controller.parameters))
     x, force, command = w[:n] * scale, load_force.value(t), reference.value(t)
     outputs = servo.function(x, ca.vertcat(0.0, force))[1]
-    signals = _signals(servo, controller, outputs, command)
+    signals = controller_signals(servo, controller, outputs, command)
     controller_rate, current, unsaturated = controller.function(w[n:], signals, p)
     plant_rate = servo.function(x, ca.vertcat(current, force))[0] / scale
     error = outputs[servo.output_names.index("position")] - command
@@ -286,12 +236,9 @@ def _closed_loop(servo: ValveControlledServo, controller: Controller, reference:
     rate = ca.Function("closed_loop", [w, t, p], [ca.vertcat(plant_rate, controller_rate)])
     stage = ca.Function("stage", [w, t, p], [ca.vertcat(error**2, unsaturated**2, excess**2)])
 
-    before = -1e-12  # as simulate: the steady state just before t = 0
-    initial = servo.operating_point(position=float(reference.value(before)), load_force=float(load_force.value(before)))
-    measured = servo.function(initial.state, ca.vertcat(0.0, float(load_force.value(before))))[1]
-    at_rest = np.asarray(_signals(servo, controller, measured, float(reference.value(before))), dtype=float).ravel()
-    start = np.concatenate([initial.state / scale, np.asarray(controller.initial_state(at_rest), dtype=float)])
-    return _ClosedLoop(rate, stage, start)
+    # the start of simulate: the steady state just before t = 0, the controller at rest there
+    initial = rest_point(servo, reference, load_force)
+    return _ClosedLoop(rate, stage, start_state(servo, controller, initial, reference, load_force))
 
 
 def _stable_step(loop: _ClosedLoop, parameters) -> float:
@@ -301,12 +248,6 @@ def _stable_step(loop: _ClosedLoop, parameters) -> float:
     matrix = np.asarray(jacobian(loop.start, 0.0, ca.vertcat(*parameters)), dtype=float)
     fastest = float(np.max(np.abs(np.linalg.eigvals(matrix)))) if matrix.size else 0.0
     return STEP_FACTOR / fastest if fastest > 0 else math.inf
-
-
-def _signals(servo, controller, outputs, reference):
-    """The controller's signals (reference first) from the plant outputs."""
-    values = {name: outputs[servo.output_names.index(name)] for name in controller.signals[1:]}
-    return ca.vertcat(reference, *[values[name] for name in controller.signals[1:]])
 
 
 @dataclass(frozen=True, kw_only=True)
@@ -423,7 +364,7 @@ class RolloutTuner:
             The rollout of the starting design is not finite, or the certified simulation fails.
         """
         clock = time.perf_counter()
-        scaling = _scaling(controller)
+        scaling = ParameterScaling.of(controller, OWNER)
         reference = self._reference(controller, reference)
         if controller.sampled:
             raise ParameterError("controller.sample_time", controller.sample_time, "None (a continuous controller)",
@@ -499,7 +440,7 @@ class RolloutTuner:
                                  f"{carried!r} (its feed-forward is built on it)", OWNER)
         return carried if reference is None else reference
 
-    def _objective(self, loops: list, scaling: _Scaling, substeps: int) -> ca.Function:
+    def _objective(self, loops: list, scaling: ParameterScaling, substeps: int) -> ca.Function:
         """``z -> (J, ∫e² dt)`` of the rollouts (summed over the plants) with ``substeps`` RK4 steps per sample."""
         z = ca.MX.sym("z", len(scaling.tunable))
         parameters = ca.vertcat(*scaling.values(z))
