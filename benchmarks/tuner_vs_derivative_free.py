@@ -69,6 +69,7 @@ def baseline(problem: TuningProblem):
     tunable = [p for p in problem.controller.parameters if p.tunable]
     plants = [scenario.linear_plant() for scenario in problem.scenarios]
     times = np.linspace(0.0, problem.objective.horizon, 601)
+    backed_off = {spec.kind: 1.01 * spec.limit for spec in problem.specs}
 
     def design(z):
         values = {p.name: float(np.clip(math.exp(v), p.lower, p.upper)) for p, v in zip(tunable, z)}
@@ -82,8 +83,8 @@ def baseline(problem: TuningProblem):
             loop = connect(plant, controller)
             gm, pm, *_ = control.stability_margins(loop.open_loop)
             gm_db = 20 * math.log10(gm) if np.isfinite(gm) and gm > 0 else 1e3
-            penalty += (max(0.0, 6.06 / max(gm_db, 1e-6) - 1.0) ** 2
-                        + max(0.0, 45.45 / max(pm, 1e-6) - 1.0) ** 2)
+            penalty += (max(0.0, backed_off["gain_margin"] / max(gm_db, 1e-6) - 1.0) ** 2
+                        + max(0.0, backed_off["phase_margin"] / max(pm, 1e-6) - 1.0) ** 2)
             if not np.all(loop.system.poles().real < 0):
                 penalty += 10.0
             if problem.objective.kind == "loop_gain":

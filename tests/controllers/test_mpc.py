@@ -18,7 +18,7 @@ from workbench.analysis.receding_horizon import RecedingHorizonResponse, simulat
 from workbench.analysis.references import Constant, Sine, Step
 from workbench.analysis.simulation import TimeResponse, simulate
 from workbench.controllers import PID, ServoController
-from workbench.controllers.mpc import LinearMPC, MPCLimits, MPCSettings, MPCWeights
+from workbench.controllers.mpc import LinearMPC, MPCLimits, MPCSettings, MPCWeights, OSQPSettings
 from workbench.controllers.nonlinear_mpc import NMPCSettings, NonlinearMPC
 from workbench.errors import MPCSolveError, ParameterError
 from workbench.plants import (
@@ -344,3 +344,15 @@ def test_a_preview_of_the_wrong_length_raises(servo, point):
     mpc = LinearMPC(servo, point, MPCSettings(preview=True, limits=BACKED_OFF))
     with pytest.raises(ParameterError, match="preview"):
         mpc.step(point.state, 0.5, preview=np.full(5, 0.5))
+
+
+def test_a_step_without_preview_plans_on_a_constant_reference(servo, point):
+    """A preview-enabled MPC given no preview (after one with a far preview) plans as one without preview
+    (solved to 1e-9 so that the comparison is not ADMM's tolerance)."""
+    solver = OSQPSettings(eps_abs=1e-9, eps_rel=1e-9, max_iter=100000)
+    with_preview = LinearMPC(servo, point, MPCSettings(preview=True, limits=BACKED_OFF, solver=solver))
+    plain = LinearMPC(servo, point, MPCSettings(limits=BACKED_OFF, solver=solver))
+    with_preview.step(point.state, 0.5, preview=np.full(with_preview.settings.horizon, 0.6))
+    with_preview.reset()
+    assert with_preview.step(point.state, 0.52).current == pytest.approx(plain.step(point.state, 0.52).current,
+                                                                          abs=1e-9)

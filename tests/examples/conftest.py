@@ -2,7 +2,7 @@
 
 import pytest
 
-from workbench.reproduction import example_rows, load_example
+from workbench.reproduction import load_example
 
 
 @pytest.fixture(scope="module")
@@ -12,9 +12,9 @@ def example(request):
 
 
 @pytest.fixture(scope="module")
-def rows(request):
-    """The script's published-vs-computed rows, by quantity."""
-    return {row["quantity"]: row for row in example_rows(request.module.EXAMPLE)}
+def rows(example):
+    """The script's published-vs-computed rows, by quantity (from the same import as ``example``)."""
+    return {row["quantity"]: row for row in (comparison.row() for comparison in example.comparisons())}
 
 
 @pytest.fixture(scope="module")

@@ -15,14 +15,12 @@ from workbench.errors import ParameterError
 from workbench.plants.base import OperatingPoint
 from workbench.plants.checks import assert_exact_jacobian_matches_finite_differences
 from workbench.plants.lever_load import LeverLoad, LeverServo
-from workbench.reproduction import load_example
 
 EXAMPLE = Path(__file__).parents[2] / "designs" / "examples" / "rydberg_7_8.py"
-example = load_example(EXAMPLE)
 
 
 @pytest.fixture(scope="module")
-def design():
+def design(example):
     """The 100-bar design of §2.3.10 b (digest §3.4 fixture) and its full-stroke design position."""
     return example.designed_for(100e5)
 
@@ -80,7 +78,7 @@ def test_equation_of_motion_is_the_joint_torque_balance(design):
     assert lever.inertia * angular == pytest.approx(float(lever.lever_arm(x)) * force, rel=1e-5)
 
 
-def test_outputs_include_the_boom(design):
+def test_outputs_include_the_boom(design, example):
     servo, full = design
     outputs = dict(zip(servo.output_names, servo.outputs([full, 0.0, 0.5 * servo.supply_pressure], [0.0, 0.0])))
     # perpendicular at full stroke: cos φ = b/a = 1/2 (rtol 1e-12)
@@ -88,7 +86,7 @@ def test_outputs_include_the_boom(design):
     assert outputs["load_position"] == pytest.approx(example.ARM * math.pi / 3, rel=1e-12)
 
 
-def test_textbook_closed_forms_at_the_design_point(design):
+def test_textbook_closed_forms_at_the_design_point(design, example):
     """§2.3.10 b on the model: ωh, δh, δh·ωh, Kce = 1e-11 (rtol 1e-6; m_rod/Mt = 2.5e-7)."""
     servo, full = design
     values, book = example.measured(servo, full), example.closed_forms(100e5)
@@ -107,7 +105,7 @@ def test_minimum_resonance_over_the_stroke(design):
 
 
 @pytest.mark.parametrize("gear", [1.0, 3.0])
-def test_gear_scaling_laws(gear):
+def test_gear_scaling_laws(gear, example):
     """§2.3.10 a: ωh·U, δh/U and δh·ωh unchanged by the gear (fixed cylinder and VL); rtol 1e-6."""
     area, stroke = 1.962e-3, 0.25
     base, other = (example.measured(example.boom(area, stroke, u), stroke) for u in (2.0, gear))
@@ -116,7 +114,7 @@ def test_gear_scaling_laws(gear):
     assert other["product"] == pytest.approx(base["product"], rel=1e-6)
 
 
-def test_pressure_scaling_laws():
+def test_pressure_scaling_laws(example):
     """§2.3.10 b, N8/N9: ωh ∝ pLmax^−½, δh ∝ pLmax^3/2, δh·ωh ∝ pLmax (log-log slopes, abs 1e-6)."""
     values = [example.measured(*example.designed_for(p)) for p in example.PRESSURES]
     logs = np.log(np.array(example.PRESSURES))
@@ -132,7 +130,7 @@ def test_fixture_numbers(rows):
     assert rows["N8/N9 300/100 bar: δh ratio (∝ pLmax^3/2)"]["computed"] == pytest.approx(5.196, rel=1e-3)
 
 
-def test_every_row_is_ok_except_the_printed_mt(rows):
+def test_every_row_is_ok_except_the_printed_mt(rows, example):
     failing = [name for name, row in rows.items() if not row["ok"]]
     assert failing and all("printed Mt" in name for name in failing)
     for name in failing:  # the misprint is off by exactly U² = 4

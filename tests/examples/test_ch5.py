@@ -13,7 +13,6 @@ from workbench.errors import OperatingPointError, ParameterError
 from workbench.plants import AsymmetricCylinder, Fluid, MassLoad, RotaryActuator, SymmetricCylinder
 from workbench.plants.checks import assert_exact_jacobian_matches_finite_differences
 from workbench.plants.pump_drives import PumpControlledDrive
-from workbench.reproduction import example_rows
 
 EXAMPLE = Path(__file__).parents[2] / "designs" / "examples" / "rydberg_ch5.py"
 FLUID = Fluid(bulk_modulus=1e9)
@@ -154,12 +153,10 @@ def test_scheduling_ksa_by_the_motor_setting_keeps_the_gain_margin_constant():
     assert np.array(margins) / margins[0] == pytest.approx(1.0, rel=tolerance)
 
 
-def test_example_rows_hold_and_the_slow_controller_caveat_is_flagged():
+def test_example_rows_hold_and_the_slow_controller_caveat_is_flagged(rows, failing):
     """Every row of designs/examples/rydberg_ch5.py is ok except the exact-margin row with the slow ωps."""
-    rows = example_rows(EXAMPLE)
-    failing = [row["quantity"] for row in rows if not row["ok"]]
-    assert failing == ["5.4: exact Am ratio with Ksa·εm scheduling, ωps = 20 rad/s"]
-    assert all("closed form" in row["note"] for row in rows)
+    assert failing == {"5.4: exact Am ratio with Ksa·εm scheduling, ωps = 20 rad/s"}
+    assert all("closed form" in row["note"] for row in rows.values())
 
 
 # -- validation --------------------------------------------------------------------------------------------

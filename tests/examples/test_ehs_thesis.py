@@ -51,10 +51,9 @@ def test_at_least_eight_published_numbers_are_reproduced(rows):
     assert len(reproduced) >= 8, reproduced
 
 
-def test_every_row_is_ok_or_explains_why_not(rows, failing):
+def test_exactly_the_expected_rows_do_not_reproduce(failing):
+    """Their notes are checked for every example by tests/test_examples.py."""
     assert failing == NOT_OK
-    for quantity in failing:
-        assert rows[quantity]["note"] and "no explanation recorded" not in rows[quantity]["note"], quantity
 
 
 @pytest.mark.parametrize("quantity, published, rel", [

@@ -251,7 +251,7 @@ class DiscreteModel:
         """The continuous :class:`~workbench.controllers.state_feedback.LinearModel` of ``servo`` at ``point``,
         scaled (rated current for the input) and discretised (exact matrix exponential)."""
         linear = LinearModel.of(servo, point)
-        scale, current = linear.state_scale, float(servo.valve.rated_current)
+        scale, current = linear.state_scale, linear.current_scale
         n = scale.size
         block = np.zeros((n + 1, n + 1))
         block[:n, :n] = linear.state_matrix * scale[None, :] / scale[:, None]
@@ -573,7 +573,7 @@ class LinearMPC:
         require_in_range(OWNER, "reference", reference, *self.state_limits["position"], "m (the position limits)")
         if not self.settings.soft_constraints:
             self._require_inside(measured)
-        x = (measured - model.operating_state) / model.state_scale
+        x = model.scaled(measured)
         if self._previous_state is not None:
             predicted = model.state_matrix @ self._previous_state + model.input_matrix * self._previous_current
             self._disturbance += self.settings.disturbance_gain * (x - predicted - self._disturbance)
@@ -589,8 +589,10 @@ class LinearMPC:
         np.subtract(high, current_free, out=self._upper[:horizon])
         np.subtract(self._state_low, state_free, out=self._lower[horizon:horizon + rows])
         np.subtract(self._state_high, state_free, out=self._upper[horizon + rows:horizon + 2 * rows])
-        if self.settings.preview and preview is not None:
-            shift = (np.asarray(preview, dtype=float).ravel() - reference) / model.state_scale[model.position_index]
+        if self.settings.preview:
+            # without a preview the reference is taken as constant over the horizon: no linear term
+            shift = np.zeros(horizon) if preview is None else (
+                np.asarray(preview, dtype=float).ravel() - reference) / model.state_scale[model.position_index]
             if shift.shape != (horizon,) or not math.isfinite(shift.sum()):
                 raise ParameterError("preview", preview, f"{horizon} finite positions (m), one per stage", OWNER)
             self._linear[:horizon] = (-2.0 * self.settings.weights.position * (shift[:-1] @ self._position_response)

@@ -310,4 +310,8 @@ class ValveControlledServo(Plant):
         """ωh and δh of the hydraulic pole pair: the pair of poles (valve static) nearest √(K_h/Mt)."""
         static = replace(self, valve=replace(self.valve, dynamics=StaticValve()))
         reduced = OperatingPoint(point.state[:len(static.state_names)], point.input)
-        return pole_pair_near(np.linalg.eigvals(static.jacobians(reduced)[0]), omega_spring)
+        try:
+            return pole_pair_near(np.linalg.eigvals(static.jacobians(reduced)[0]), omega_spring)
+        except ValueError as error:
+            raise OperatingPointError("operating_point", float(point.state[0]), "a point with a hydraulic pole pair",
+                                      type(self).__name__) from error

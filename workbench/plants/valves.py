@@ -262,8 +262,10 @@ class ServoValve:
         raise NotImplementedError
 
     def centre_flow(self, supply_pressure: float) -> float:
-        """Supply flow at null with blocked ports, qc in m³/s (eq. 3-26; laminar part Kc0·ps)."""
-        raise NotImplementedError
+        """Supply flow at null with blocked ports, qc in m³/s (eq. 3-26; laminar part Kc0·ps for four ways):
+        each of the ``rated_edges`` supply edges passes ``Ce·U·√(ps/2)`` plus its laminar share at ps/2."""
+        return self.rated_edges * (self.edge_coefficient * self.underlap_ratio * math.sqrt(supply_pressure / 2)
+                                   + self.leakage_per_edge * self.centre_leakage * supply_pressure / 2)
 
 
 @dataclass(frozen=True, kw_only=True)
@@ -309,10 +311,6 @@ class FourWayValve(ServoValve):
         k_ci = self.centre_leakage + ce * u / math.sqrt(2 * supply_pressure)
         return self._coefficients(k_qi, k_ci)
 
-    def centre_flow(self, supply_pressure: float) -> float:
-        return 2 * self.edge_coefficient * self.underlap_ratio * math.sqrt(supply_pressure / 2) + \
-            2 * self.leakage_per_edge * self.centre_leakage * supply_pressure / 2
-
 
 @dataclass(frozen=True, kw_only=True)
 class ThreeWayValve(ServoValve):
@@ -344,6 +342,3 @@ class ThreeWayValve(ServoValve):
         k_ci = self.centre_leakage + ce * u / half
         return self._coefficients(k_qi, k_ci)
 
-    def centre_flow(self, supply_pressure: float) -> float:
-        return self.edge_coefficient * self.underlap_ratio * math.sqrt(supply_pressure / 2) + \
-            self.leakage_per_edge * self.centre_leakage * supply_pressure / 2

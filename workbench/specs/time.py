@@ -17,10 +17,17 @@ from workbench.errors import ParameterError
 from workbench.specs.base import Evidence, Proxy, Spec
 
 
-def _metrics(evidence: Evidence):
-    if evidence.response is None or evidence.step is None:
+def _response(evidence: Evidence):
+    """The certificate's nonlinear step response (time-domain specs cannot be measured without it)."""
+    if evidence.response is None:
         raise ValueError("time-domain specs need the certificate's nonlinear step response")
-    return evidence.response.step_metrics(*evidence.step)
+    return evidence.response
+
+
+def _metrics(evidence: Evidence):
+    if evidence.step is None:
+        raise ValueError("step metrics need the certificate's step (initial, target)")
+    return _response(evidence).step_metrics(*evidence.step)
 
 
 @dataclass(frozen=True, kw_only=True)
@@ -95,9 +102,7 @@ class PeakCurrentSpec(Spec):
     needs_simulation: ClassVar[bool] = True
 
     def measure(self, evidence: Evidence) -> float:
-        if evidence.response is None:
-            raise ValueError("the peak-current spec needs the certificate's nonlinear step response")
-        return float(np.max(np.abs(evidence.response.output("current"))))
+        return float(np.max(np.abs(_response(evidence).output("current"))))
 
 
 @dataclass(frozen=True, kw_only=True)
@@ -121,7 +126,6 @@ class CavitationSpec(Spec):
         return super().normalized(value)
 
     def measure(self, evidence: Evidence) -> float:
-        if evidence.response is None:
-            raise ValueError("the cavitation spec needs the certificate's nonlinear step response")
-        names = [n for n in ("pressure_a", "pressure_b") if n in evidence.response.output_names]
-        return float(min(np.min(evidence.response.output(n)) for n in names))
+        response = _response(evidence)
+        names = [n for n in ("pressure_a", "pressure_b") if n in response.output_names]
+        return float(min(np.min(response.output(n)) for n in names))

@@ -28,17 +28,19 @@ import numpy as np
 from workbench.specs.base import Proxy
 from workbench.tuning.problem import TuningProblem, TuningResult
 from workbench.tuning.gain_ray import BACK_OFF, margin_limited_factor, scales_linearly
-from workbench.tuning.nlp import NonlinearProgram, Solution
+from workbench.tuning.nlp import IPOPT, NonlinearProgram, Solution
 from workbench.tuning.scaling import ParameterScaling
 from workbench.tuning.symbolic_loop import symbolic_loop
 
 OWNER = "CasadiTuner"
 
+#: a hard proxy within this much of its bound (normalized, 5 % of the limit) counts as active
+ACTIVE_TOLERANCE = 0.05
+
 #: spec kinds a compromise must not trade away: their elastic slacks cost this much more
 SAFETY = ("gain_margin", "phase_margin", "disk_margin", "sensitivity_peak")
 SAFETY_WEIGHT = 100.0
 
-IPOPT = {"print_level": 0, "max_iter": 300, "tol": 1e-9, "acceptable_tol": 1e-6, "sb": "yes"}
 
 
 @dataclass
@@ -145,7 +147,7 @@ class CasadiTuner:
         # frequency points per scenario) makes second derivatives expensive
         hessian = "limited-memory" if problem.objective.kind == "tracking_error" else "exact"
         slacks = [(name, nlp.readable(slack), nlp.readable(g), weight) for name, slack, g, weight in slacks]
-        return _Built(nlp, cost, {**IPOPT, "hessian_approximation": hessian}, nlp.readable(z), hard, slacks,
+        return _Built(nlp, cost, {**IPOPT, "max_iter": 300, "hessian_approximation": hessian}, nlp.readable(z), hard, slacks,
                       nlp.readable(objective), windows)
 
     @staticmethod
@@ -198,8 +200,8 @@ class CasadiTuner:
         generator = np.random.default_rng(problem.seed)
         starts = [start] + [scaling.draw(generator) for _ in range(problem.multistart)]
         best, iterations, retries = None, 0, 0
+        loops = _Loops(problem, start)  # any reference point serves every start
         for initial in starts:
-            loops = _Loops(problem, initial)
             initial, evidences = self._on_gain_ray(problem, initial, loops)
             values, margin, previous = initial, self.initial_margin, math.inf
             for _ in range(self.max_retries + 1):
@@ -215,11 +217,11 @@ class CasadiTuner:
                 controller = problem.controller.with_values(dict(zip(names, values)))
                 certificate = problem.evidences(controller)
                 verdicts = problem.certify(controller, certificate)
-                if not controller.sampled and not problem.needs_simulation:
-                    evidences = certificate  # the next build starts from this very design
+                if not controller.sampled:
+                    evidences = certificate  # the next build starts from this very design (proxies read its analysis)
                 candidate = (all(v.passed for v in verdicts if v.hard), solution.scalar(built.objective_value),
                              values, verdicts, self._active(built, solution))
-                if best is None or self._better(candidate, best, problem):
+                if best is None or self._better(candidate, best):
                     best = candidate
                 stalled = abs(candidate[1] - previous) <= 1e-3 * max(abs(candidate[1]), 1.0)
                 if candidate[0] and (stalled or not self._at_window_edge(built, solution)):
@@ -229,7 +231,7 @@ class CasadiTuner:
                 if not candidate[0]:
                     margin += self.tightening
         if best is None or not best[0]:
-            return self._infeasible(problem, best, start, iterations, retries, clock)
+            return self._infeasible(problem, best, start, iterations, retries, clock, loops)
         passed, objective, values, verdicts, active = best
         return TuningResult(
             success=True, message="every hard spec certified met",
@@ -270,7 +272,7 @@ class CasadiTuner:
         return -objective if problem.objective.kind == "loop_gain" else objective
 
     @staticmethod
-    def _better(candidate, best, problem) -> bool:
+    def _better(candidate, best) -> bool:
         if candidate[0] != best[0]:
             return candidate[0]
         return candidate[1] < best[1]
@@ -288,15 +290,15 @@ class CasadiTuner:
     def _active(built: _Built, solution) -> tuple[str, ...]:
         names = []
         for name, g in built.hard:
-            if solution.scalar(g) > -1e-6 - 0.05 and name not in names:
+            if solution.scalar(g) > -ACTIVE_TOLERANCE and name not in names:
                 names.append(name)
         return tuple(names)
 
-    def _infeasible(self, problem, best, start, iterations, retries, clock) -> TuningResult:
+    def _infeasible(self, problem, best, start, iterations, retries, clock, loops) -> TuningResult:
         """The elastic problem: the best compromise and the hard specs that conflict."""
         scaling = ParameterScaling.of(problem.controller, OWNER)
         values = best[2] if best is not None else start
-        built = self._build(problem, values, 0.0, elastic=True)
+        built = self._build(problem, values, 0.0, elastic=True, loops=loops)
         solution = built.solve()
         iterations += solution.iterations
         values = np.array(scaling.values(solution.value(built.z)))

@@ -17,7 +17,7 @@ import casadi as ca
 import control
 import numpy as np
 
-from workbench.analysis.frequency import phase_crossovers, sampled_response
+from workbench.analysis.frequency import gain_margin, sampled_response
 
 #: the factor stays this far inside the margin limit, so the first solve starts strictly feasible
 BACK_OFF = 0.98
@@ -40,9 +40,7 @@ def margin_limited_factor(loop: control.StateSpace, gain_margin_db: float | None
     """
     factor = math.inf
     if gain_margin_db is not None:
-        margins = [m.value_db for m in phase_crossovers(loop)]
-        if margins:
-            factor = 10 ** ((min(margins) - gain_margin_db) / 20)
+        factor = 10 ** ((gain_margin(loop).value_db - gain_margin_db) / 20)  # inf without a phase crossover
     if phase_margin_deg is not None:
         _, response = sampled_response(loop)
         magnitude = np.abs(response)

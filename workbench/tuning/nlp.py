@@ -14,6 +14,10 @@ import casadi as ca
 import numpy as np
 
 
+#: the tuners' IPOPT settings (quiet, tight); callers add the Hessian choice and the iteration limit
+IPOPT = {"print_level": 0, "tol": 1e-9, "acceptable_tol": 1e-6, "sb": "yes"}
+
+
 @dataclass(frozen=True)
 class Solution:
     """An IPOPT result: the decision vector, whether IPOPT converged and its iteration count."""

@@ -209,7 +209,8 @@ class TuningResult:
     objective : float
         The objective's value at the solution (K_v for ``loop_gain``, 1/s).
     active_constraints : tuple of str
-        Specs whose proxy was active (within 1e-6) at the solution.
+        Specs whose proxy was active at the solution: within 5 % of its limit (normalized,
+        :data:`~workbench.tuning.casadi_tuner.ACTIVE_TOLERANCE`).
     conflicting : tuple of str
         For an infeasible problem: the hard specs that could not all be met together.
     retries : int

@@ -59,6 +59,7 @@ from workbench.errors import ConvergenceError, ParameterError
 from workbench.plants.servo import ValveControlledServo
 from workbench.plants.validation import require_non_negative, require_positive
 from workbench.serialization import finite_json, restore_json
+from workbench.tuning.nlp import IPOPT
 from workbench.tuning.scaling import ParameterScaling
 
 OWNER = "RolloutTuner"
@@ -454,8 +455,8 @@ class RolloutTuner:
         z = ca.MX.sym("z", z0.size)
         solver = ca.nlpsol("rollout_tuner", "ipopt", {"x": z, "f": evaluate(z)[0] / max(scale, 1e-300)},
                            {"print_time": False, "ipopt": {
-                               "print_level": 0, "sb": "yes", "hessian_approximation": "limited-memory",
-                               "max_iter": self.max_iterations, "tol": self.tolerance, "acceptable_tol": 1e-6}})
+                               **IPOPT, "hessian_approximation": "limited-memory", "max_iter": self.max_iterations,
+                               "tol": self.tolerance}})
         solution = solver(x0=z0, lbx=lower, ubx=upper)
         return np.asarray(solution["x"], dtype=float).ravel(), solver.stats()
 

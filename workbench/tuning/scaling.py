@@ -11,6 +11,7 @@ from __future__ import annotations
 import math
 from dataclasses import dataclass
 
+import casadi as ca
 import numpy as np
 
 from workbench.errors import ParameterError
@@ -62,14 +63,12 @@ class ParameterScaling:
         """Which tunable parameters are optimised in log space."""
         return self.lower > 0
 
-    def values(self, z, base=None) -> list:
-        """Every parameter's value for the variables ``z`` (numbers or CasADi); the others from ``base``
-        (default :attr:`start`)."""
-        from casadi import exp
-        values = [float(v) for v in (self.start if base is None else base)]
+    def values(self, z) -> list:
+        """Every parameter's value for the variables ``z`` (numbers or CasADi); the others from :attr:`start`."""
+        values = [float(v) for v in self.start]
         for j, k in enumerate(self.tunable):
             low, high = self.lower[j], self.upper[j]
-            values[k] = exp(z[j]) if self.logs[j] else low + (high - low) * z[j]
+            values[k] = ca.exp(z[j]) if self.logs[j] else low + (high - low) * z[j]
         return values
 
     def z(self, values) -> np.ndarray:
