@@ -42,7 +42,8 @@ def tune(design: Design) -> Tuned:
     problem = design.problem()
     result = CasadiTuner(max_retries=design.tuner.max_retries).tune(problem)
     controller = design.controller.with_values(result.values)
-    return Tuned(dict(result.values), loop_summary(problem.scenarios[0].analyse(controller)), result.success)
+    analysis = problem.scenarios[0].evidence(controller, simulate_step=False).analysis
+    return Tuned(dict(result.values), loop_summary(analysis), result.success)
 
 
 def record(design: Design, tuned: Tuned) -> dict:

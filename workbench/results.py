@@ -17,8 +17,7 @@ import numpy as np
 from workbench import __version__
 from workbench.analysis.closed_loop import LoopAnalysis
 from workbench.analysis.frequency import sampled_response
-from workbench.analysis.references import Constant, Step
-from workbench.analysis.simulation import simulate
+from workbench.analysis.simulation import TimeResponse
 from workbench.design import Design
 from workbench.reproduction import Comparison
 from workbench.specs.base import Verdict
@@ -57,19 +56,23 @@ def _frequency_series(analysis: LoopAnalysis) -> tuple[np.ndarray, np.ndarray]:
     return grid[::step], response[::step]
 
 
-def series(design: Design, scenarios: tuple[Scenario, ...], analyses: list[LoopAnalysis], controller) -> dict:
-    """Figure data: Bode and Nyquist of the nominal loop, the step (linear vs nonlinear), dynamic stiffness."""
-    nominal, analysis = scenarios[0], analyses[0]
+def _bode(analysis: LoopAnalysis) -> dict:
+    """ω, |L| in dB and the unwrapped phase of a loop, thinned for the figures."""
     omega, response = _frequency_series(analysis)
-    bode = {"omega_rad_s": omega, "magnitude_db": 20 * np.log10(np.abs(response)),
-            "phase_deg": np.degrees(np.unwrap(np.angle(response))),
-            "gain_margin_db": analysis.gain_margin.value_db,
-            "gain_margin_frequency_rad_s": analysis.gain_margin.frequency,
-            "phase_margin_deg": analysis.phase_margin.value_deg,
-            "phase_margin_frequency_rad_s": analysis.phase_margin.frequency}
+    return {"omega_rad_s": omega, "magnitude_db": 20 * np.log10(np.abs(response)),
+            "phase_deg": np.degrees(np.unwrap(np.angle(response)))}
+
+
+def series(design: Design, scenarios: tuple[Scenario, ...], analyses: list[LoopAnalysis],
+           nonlinear: TimeResponse) -> dict:
+    """Figure data: Bode and Nyquist of the nominal loop, the step (linear vs ``nonlinear``, the nominal
+    scenario's simulated test step), dynamic stiffness."""
+    nominal, analysis = scenarios[0], analyses[0]
+    _, response = _frequency_series(analysis)
+    summary = loop_summary(analysis)
+    bode = {**_bode(analysis), **{key: summary[key] for key in (
+        "gain_margin_db", "gain_margin_frequency_rad_s", "phase_margin_deg", "phase_margin_frequency_rad_s")}}
     start = float(nominal.point.state[0])
-    nonlinear = simulate(design.servo, controller, Step(design.step, initial=start), design.duration,
-                         load_force=Constant(float(nominal.point.input[1])), initial=nominal.point)
     channel = analysis.loop.channel("position", "reference")
     times = nonlinear.time
     linear = control.forced_response(channel, T=times, U=np.full(times.size, design.step)).outputs
@@ -78,10 +81,7 @@ def series(design: Design, scenarios: tuple[Scenario, ...], analyses: list[LoopA
     stiffness_omega = np.logspace(-1, 4, 300)
     scenario_bode = []
     if len(scenarios) > 1:
-        for scenario, other in zip(scenarios, analyses):
-            w, value = _frequency_series(other)
-            scenario_bode.append({"name": scenario.name, "omega_rad_s": w, "magnitude_db": 20 * np.log10(np.abs(value)),
-                                  "phase_deg": np.degrees(np.unwrap(np.angle(value)))})
+        scenario_bode = [{"name": scenario.name, **_bode(other)} for scenario, other in zip(scenarios, analyses)]
     return {
         "bode": bode,
         "nyquist": {"real": response.real, "imag": response.imag},
@@ -130,7 +130,7 @@ def comparison_block(comparison) -> dict:
 
 
 def build_results(design: Design, controller, verdicts: tuple[Verdict, ...], scenarios: tuple[Scenario, ...],
-                  analyses: list[LoopAnalysis], tuning: TuningResult | None,
+                  analyses: list[LoopAnalysis], step: TimeResponse, tuning: TuningResult | None,
                   monte_carlo: MonteCarloResult | None, log: list[str], comparison=None) -> dict:
     """The results dictionary of one run (see ``workbench/report/schema.md``)."""
     nominal = scenarios[0]
@@ -163,7 +163,7 @@ def build_results(design: Design, controller, verdicts: tuple[Verdict, ...], sce
                        "loop": loop_summary(a)} for s, a in zip(scenarios, analyses)],
         "monte_carlo": None if monte_carlo is None else {"draws": monte_carlo.draws, "passed": monte_carlo.passed,
                                                          "pass_rate": monte_carlo.pass_rate},
-        "series": series(design, scenarios, analyses, controller),
+        "series": series(design, scenarios, analyses, step),
         "log": list(log),
         "provenance": provenance(design.sha256),
         "comparison": None if comparison is None else comparison_block(comparison),

@@ -51,10 +51,13 @@ def run_design(design: Design, tune: bool, progress: Callable[[str], None] = lam
         log.extend(f"tuned {name} = {value:.6g}" for name, value in tuning.values.items())
     else:
         controller = design.controller
-        progress("certifying the given design")
-        verdicts = problem.certify(controller)
-    progress("analysing every scenario")
-    analyses = [scenario.analyse(controller) for scenario in problem.scenarios]
+    progress("certifying the design in every scenario" if not tune else "analysing every scenario")
+    evidences = problem.evidences(controller)
+    if not tune:
+        verdicts = problem.certify(controller, evidences)
+    analyses = [evidence.analysis for evidence in evidences]
+    # the report's nonlinear step is the certificate's when a time-domain spec asked for it
+    step = evidences[0].response or problem.scenarios[0].evidence(controller, simulate_step=True).response
     study: MonteCarloResult | None = None
     if design.monte_carlo is not None:
         progress(f"Monte Carlo check over {design.monte_carlo.draws} random plants")
@@ -76,4 +79,5 @@ def run_design(design: Design, tune: bool, progress: Callable[[str], None] = lam
     progress("simulating the nonlinear step response and assembling the results")
     failed = [f"{v.kind} @ {v.scenario}" for v in verdicts if v.hard and not v.passed]
     log.append("every hard spec certified met" if not failed else f"hard specs failed: {', '.join(failed)}")
-    return build_results(design, controller, verdicts, problem.scenarios, analyses, tuning, study, log, comparison)
+    return build_results(design, controller, verdicts, problem.scenarios, analyses, step, tuning, study, log,
+                         comparison)
