@@ -30,6 +30,7 @@ from workbench.plants.base import OperatingPoint
 from workbench.plants.modes import pole_pair_near
 from workbench.plants.servo import ValveControlledServo
 from workbench.plants.valve_dynamics import StaticValve
+from workbench.plants.validation import require_current_input
 
 
 def _renamed(system: control.StateSpace, inputs=None, outputs=None) -> control.StateSpace:
@@ -111,8 +112,7 @@ class ClosedLoop:
 
 def closed_loop(servo: ValveControlledServo, controller: Controller, point: OperatingPoint) -> ClosedLoop:
     """Connect ``controller`` to ``servo`` linearized at ``point``."""
-    if servo.input_names[0] != "current":
-        raise ValueError("closed loops need a servo whose first input is the valve current (no amplifier_gain)")
+    require_current_input(servo, "closed_loop")
     return connect(servo.linearize(point), controller)
 
 

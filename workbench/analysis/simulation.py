@@ -25,7 +25,7 @@ from workbench.controllers.protocol import Controller
 from workbench.errors import ParameterError
 from workbench.plants.base import OperatingPoint
 from workbench.plants.servo import ValveControlledServo
-from workbench.plants.validation import require_positive
+from workbench.plants.validation import require_current_input, require_positive
 
 
 @dataclass(frozen=True)
@@ -185,9 +185,7 @@ def start_point(owner: str, servo: ValveControlledServo, reference: Profile, loa
     """Check a closed-loop run and return where the plant starts: ``initial``, or by default the steady state at
     the reference's and the load's values just before t = 0 (so a step at t = 0 starts from its initial value)."""
     require_positive(owner, "duration", duration, "s")
-    if servo.input_names[0] != "current":
-        raise ParameterError("servo.amplifier_gain", servo.amplifier_gain, "None (the controller drives the current)",
-                             owner)
+    require_current_input(servo, owner)
     if sample_time is not None and sample_time > duration:
         raise ParameterError("sample_time", sample_time, f"<= the duration {duration:g} s", owner)
     return initial if initial is not None else rest_point(servo, reference, load_force)

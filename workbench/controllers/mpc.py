@@ -70,7 +70,9 @@ from workbench.controllers.state_feedback import LinearModel
 from workbench.errors import MPCSolveError, ParameterError
 from workbench.plants.base import OperatingPoint
 from workbench.plants.servo import ValveControlledServo
-from workbench.plants.validation import require_in_range, require_non_negative, require_positive
+from workbench.plants.validation import (
+    require_current_input, require_in_range, require_non_negative, require_positive,
+)
 
 OWNER = "LinearMPC"
 
@@ -419,9 +421,7 @@ class LinearMPC:
     """
 
     def __init__(self, servo: ValveControlledServo, point: OperatingPoint, settings: MPCSettings = MPCSettings()):
-        if servo.input_names[0] != "current":
-            raise ParameterError("servo.amplifier_gain", servo.amplifier_gain,
-                                 "None (MPC commands the valve current)", OWNER)
+        require_current_input(servo, OWNER, "MPC")
         _check_settings(settings)
         self.settings = settings
         self.model = DiscreteModel.of(servo, point, settings.sample_time)

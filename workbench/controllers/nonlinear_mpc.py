@@ -41,7 +41,7 @@ from workbench.controllers.mpc import (
 from workbench.errors import MPCSolveError, ParameterError
 from workbench.plants.base import OperatingPoint
 from workbench.plants.servo import ValveControlledServo
-from workbench.plants.validation import require_in_range, require_positive
+from workbench.plants.validation import require_current_input, require_in_range, require_positive
 
 OWNER = "NonlinearMPC"
 
@@ -152,9 +152,7 @@ class NonlinearMPC:
     """
 
     def __init__(self, servo: ValveControlledServo, point: OperatingPoint, settings: NMPCSettings = NMPCSettings()):
-        if servo.input_names[0] != "current":
-            raise ParameterError("servo.amplifier_gain", servo.amplifier_gain,
-                                 "None (MPC commands the valve current)", OWNER)
+        require_current_input(servo, OWNER, "MPC")
         _check_settings(settings)
         self.settings = settings
         self.servo = servo

@@ -52,6 +52,7 @@ from workbench.controllers.protocol import saturate as saturate_command
 from workbench.errors import ParameterError
 from workbench.plants.base import OperatingPoint
 from workbench.plants.servo import ValveControlledServo
+from workbench.plants.validation import require_current_input
 
 RANK_TOLERANCE = 1e-9
 """A Krylov direction is new when its part orthogonal to the basis exceeds this fraction of ‖A‖ (‖b‖)."""
@@ -106,9 +107,7 @@ class LinearModel:
     @classmethod
     def of(cls, servo: ValveControlledServo, point: OperatingPoint) -> "LinearModel":
         """Linearize ``servo`` at ``point``; its first input must be the valve current."""
-        if servo.input_names[0] != "current":
-            raise ParameterError("servo.amplifier_gain", servo.amplifier_gain,
-                                 "None (state feedback commands the valve current)", OWNER)
+        require_current_input(servo, OWNER, "state feedback")
         plant = servo.linearize(point)
         n = len(servo.state_names)
         return cls(tuple(servo.state_names), _frozen(plant.A, (n, n)), _frozen(plant.B[:, 0]),

@@ -51,3 +51,10 @@ def require_in_range(
 def require_operating_point(owner: str, name: str, value: float, low: float, high: float, unit: str) -> None:
     """Raise :class:`OperatingPointError` unless ``low < value < high`` (an open interval)."""
     require_in_range(owner, name, value, low, high, unit, open_low=True, open_high=True, error=OperatingPointError)
+
+
+def require_current_input(servo, owner: str, commanded_by: str = "the controller") -> None:
+    """Raise :class:`ParameterError` unless ``servo``'s first input is the valve current (no ``amplifier_gain``)."""
+    if servo.input_names[0] != "current":
+        raise ParameterError("servo.amplifier_gain", servo.amplifier_gain, f"None ({commanded_by} drives the current)",
+                             owner)

@@ -57,7 +57,7 @@ from workbench.analysis.tracking import tracking_metrics
 from workbench.controllers.protocol import Controller
 from workbench.errors import ConvergenceError, ParameterError
 from workbench.plants.servo import ValveControlledServo
-from workbench.plants.validation import require_non_negative, require_positive
+from workbench.plants.validation import require_current_input, require_non_negative, require_positive
 from workbench.serialization import finite_json, restore_json
 from workbench.tuning.nlp import IPOPT
 from workbench.tuning.scaling import ParameterScaling
@@ -370,9 +370,7 @@ class RolloutTuner:
         if controller.sampled:
             raise ParameterError("controller.sample_time", controller.sample_time, "None (a continuous controller)",
                                  OWNER)
-        if servo.input_names[0] != "current":
-            raise ParameterError("servo.amplifier_gain", servo.amplifier_gain,
-                                 "None (the controller drives the current)", OWNER)
+        require_current_input(servo, OWNER)
         limit = self.current_limit or servo.valve.rated_current
         loops = [_closed_loop(plant, controller, reference, load_force, limit) for plant in (servo, *plants)]
         stable = min(_stable_step(loop, scaling.start) for loop in loops)
