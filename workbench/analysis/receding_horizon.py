@@ -18,7 +18,9 @@ import casadi as ca
 import numpy as np
 
 from workbench.analysis.references import Constant, Profile
-from workbench.analysis.simulation import TimeResponse, start_point
+from workbench.analysis.simulation import (
+    TimeResponse, cvodes_options, hold_integrator, sample_times, start_point,
+)
 from workbench.plants.base import OperatingPoint
 from workbench.plants.servo import ValveControlledServo
 
@@ -121,12 +123,10 @@ def simulate_receding_horizon(
     """
     step = controller.sample_time
     initial = start_point(OWNER, servo, reference, load_force, duration, step, initial)
-    count = int(np.floor(duration / step + 1e-9))
-    times = np.arange(count + 1) * step
+    times = sample_times(duration, step)
+    count = times.size - 1
     scale = servo.state_scale
-    xs, u = ca.SX.sym("x", len(servo.state_names)), ca.SX.sym("u", 2)
-    hold = ca.integrator("hold", "cvodes", {"x": xs, "p": u, "ode": servo.function(xs * scale, u)[0] / scale},
-                         0.0, step, {"abstol": atol, "reltol": rtol, "max_num_steps": 100000})
+    hold = hold_integrator(servo, step, cvodes_options(rtol, atol))
 
     controller.reset()
     # a controller that previews the reference gets its next `horizon` samples as well
@@ -147,7 +147,7 @@ def simulate_receding_horizon(
             scaled = hold(x0=state / scale, p=ca.DM(inputs[-1]))["xf"]
             states.append(np.asarray(scaled).ravel() * scale)
     states, inputs = np.array(states), np.array(inputs)
-    outputs = np.array([servo.outputs(x, ui) for x, ui in zip(states, inputs)])
+    outputs = np.asarray(servo.function.map(times.size)(states.T, inputs.T)[1], dtype=float).T  # one mapped call
     return RecedingHorizonResponse(
         time=times, states=states, controller_states=np.zeros((times.size, 0)), inputs=inputs, outputs=outputs,
         reference=np.array(refs), state_names=servo.state_names, output_names=servo.output_names,

@@ -169,7 +169,7 @@ def simulate(
     signals = controller_signals(servo, controller, outputs, reference.value(t))
     controller_next, current, _ = controller.function(xc, signals, p)
     plant_rate = servo.function(x, ca.vertcat(current, force))[0] / scale
-    options = {"abstol": atol, "reltol": rtol, "max_num_steps": 100000}
+    options = cvodes_options(rtol, atol)
     start = start_state(servo, controller, initial, reference, load_force)
     if controller.sampled:
         trajectory, times = _rollout_sampled(servo, controller, reference, load_force, duration, start, options)
@@ -220,14 +220,30 @@ def _integrate_continuous(dae, reference, load_force, duration, start, options, 
     return np.array(states), grid
 
 
+def cvodes_options(rtol: float, atol: float) -> dict:
+    """CVODES settings of the closed-loop simulators (``atol`` on the scaled states)."""
+    return {"abstol": atol, "reltol": rtol, "max_num_steps": 100000}
+
+
+def sample_times(duration: float, step: float) -> np.ndarray:
+    """The sample instants 0, Ts, … of a sampled run of ``duration`` s (the last one at or just before it)."""
+    return np.arange(int(np.floor(duration / step + 1e-9)) + 1) * step
+
+
+def hold_integrator(servo: ValveControlledServo, step: float, options: dict) -> ca.Function:
+    """CVODES over one sample of the servo in scaled states with its inputs ``p = (current, load force)`` held."""
+    xs, u = ca.SX.sym("x", len(servo.state_names)), ca.SX.sym("u", 2)
+    ode = servo.function(xs * servo.state_scale, u)[0] / servo.state_scale
+    return ca.integrator("hold", "cvodes", {"x": xs, "p": u, "ode": ode}, 0.0, step, options)
+
+
 def _rollout_sampled(servo, controller, reference, load_force, duration, start, options):
     step = controller.sample_time
-    count = int(np.floor(duration / step + 1e-9))
+    times = sample_times(duration, step)
+    count = times.size - 1
     n = len(servo.state_names)
     scale = servo.state_scale
-    xs, u = ca.SX.sym("x", n), ca.SX.sym("u", 2)
-    flow = ca.integrator("hold", "cvodes", {"x": xs, "p": u, "ode": servo.function(xs * scale, u)[0] / scale},
-                         0.0, step, options)
+    flow = hold_integrator(servo, step, options)
     augmented, time = ca.MX.sym("z", start.size), ca.MX.sym("t")
     plant, ctrl = augmented[:n], augmented[n:]
     force = load_force.value(time)
@@ -237,7 +253,6 @@ def _rollout_sampled(servo, controller, reference, load_force, duration, start, 
     plant_next = flow(x0=plant, p=ca.vertcat(current, force))["xf"]
     one = ca.Function("sample", [augmented, time], [ca.vertcat(plant_next, ctrl_next)])
     rollout = one.mapaccum("rollout", count)
-    times = np.arange(count + 1) * step
     result = np.asarray(rollout(start, times[:-1].reshape(1, -1)))
     return np.vstack([start, result.T]), times
 
