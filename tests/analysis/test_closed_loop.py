@@ -66,8 +66,8 @@ def test_proportional_pressure_feedback_matches_section_7_2(section_7_1_servo, p
     analysis = analyse_loop(section_7_1_servo, controller, point)
     assert analysis.omega_h == pytest.approx(OMEGA_H, rel=1e-6)
     assert analysis.delta_h == pytest.approx(DELTA_H * kce / KCE, rel=1e-5)
-    assert analysis.K_v == pytest.approx(20.0, rel=MODEL)
-    assert analysis.static_stiffness == pytest.approx(20.0 * AP**2 / kce, rel=MODEL)
+    assert analysis.K_v == pytest.approx(KP * KQI / AP, rel=MODEL)
+    assert analysis.static_stiffness == pytest.approx(KP * KQI / AP * AP**2 / kce, rel=MODEL)
 
 
 def test_dynamic_pressure_feedback_keeps_static_stiffness(section_7_1_servo, point):

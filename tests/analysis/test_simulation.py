@@ -7,7 +7,7 @@ import numpy as np
 import pytest
 from scipy.optimize import brentq
 
-from workbench.analysis import closed_loop
+from workbench.analysis import analyse_loop, closed_loop
 from workbench.analysis.references import Constant, Ramp, Sine, Step, TrapezoidalProfile
 from workbench.analysis.simulation import simulate
 from workbench.controllers import PID, PressureFeedback, ServoController, VelocityFeedForward
@@ -111,17 +111,22 @@ def test_trapezoidal_profile_and_load_step(appendix1_servo):
 
 
 def test_ramp_following_error_is_velocity_over_kv(section_7_1_servo):
-    """Type-1 loop: e_ss = v/Kv (rydberg_ch8-9_appendix.md §2.2 [R]); 0.05 m/s at Kv = 20 → 2.5 mm."""
-    response = simulate(section_7_1_servo, ServoController(pid=PID(kp=SECTION_7_1_KP)), Ramp(0.05, initial=0.1), 1.0)
+    """Type-1 loop: e_ss = v/Kv (rydberg_ch8-9_appendix.md §2.2 [R]); 0.05 m/s at Kv = 20 → 2.5 mm, Kv from the
+    certified analysis of the same loop."""
+    controller = ServoController(pid=PID(kp=SECTION_7_1_KP))
+    k_v = analyse_loop(section_7_1_servo, controller, section_7_1_servo.operating_point(position=0.1)).K_v
+    response = simulate(section_7_1_servo, controller, Ramp(0.05, initial=0.1), 1.0)
     error = response.reference[-1] - response.output("position")[-1]
-    assert error == pytest.approx(0.05 / 20.0, rel=0.01)
+    assert error == pytest.approx(0.05 / k_v, rel=0.01)
 
 
 def test_step_metrics_of_a_first_order_like_response(appendix1_servo):
-    response = simulate(appendix1_servo, ServoController(pid=PID(kp=APPENDIX1_KP)), Step(1e-3, initial=0.5), 1.0)
+    controller = ServoController(pid=PID(kp=APPENDIX1_KP))
+    k_v = analyse_loop(appendix1_servo, controller, appendix1_servo.operating_point(position=0.5)).K_v
+    response = simulate(appendix1_servo, controller, Step(1e-3, initial=0.5), 1.0)
     metrics = response.step_metrics(0.5, 0.501)
     # Kv = 12: rise 10→90 % ≈ ln 9/Kv = 0.183 s for the dominant pole (resonance speeds it up slightly)
-    assert metrics.rise_time == pytest.approx(math.log(9) / 12, rel=0.2)
+    assert metrics.rise_time == pytest.approx(math.log(9) / k_v, rel=0.2)
     assert metrics.overshoot < 0.01
     assert abs(metrics.steady_state_error) < 1e-6
 

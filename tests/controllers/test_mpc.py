@@ -17,6 +17,7 @@ import pytest
 from workbench.analysis.receding_horizon import RecedingHorizonResponse, simulate_receding_horizon
 from workbench.analysis.references import Constant, Sine, Step
 from workbench.analysis.simulation import TimeResponse, simulate
+from workbench.analysis.tracking import tracking_metrics
 from workbench.controllers import PID, ServoController
 from workbench.controllers.mpc import LinearMPC, MPCLimits, MPCSettings, MPCWeights, OSQPSettings
 from workbench.controllers.nonlinear_mpc import NMPCSettings, NonlinearMPC
@@ -243,7 +244,8 @@ def test_initial_state_outside_soft_limits_is_flagged_as_softened(servo, point, 
 def overrunning(servo):
     """At 0.79 m moving at 1.3 m/s towards the 0.8 m limit: no current can stop it within 10 mm."""
     state = servo.operating_point(position=0.79).state.copy()
-    state[1], state[4] = 1.3, 1.0  # full flow: velocity and spool at rated opening
+    state[servo.state_names.index("velocity")] = 1.3  # m/s, towards the limit
+    state[servo.state_names.index("spool")] = 1.0     # rated opening: full flow
     return state
 
 
@@ -335,8 +337,7 @@ def test_reference_preview_cuts_the_tracking_error_of_a_sine(servo, point, contr
     for preview in (False, True):
         mpc = controller(servo, point, dataclasses.replace(settings, preview=preview))
         response = simulate_receding_horizon(servo, mpc, command, duration)
-        late = response.time >= 0.5
-        errors[preview] = np.sqrt(np.mean((response.output("position") - response.reference)[late] ** 2))
+        errors[preview] = tracking_metrics(response, start=0.5).rms_error
     assert errors[True] < errors[False] / factor
 
 

@@ -231,6 +231,7 @@ class NonlinearMPC:
         self._lbx = np.concatenate([lower.ravel(order="F"), np.full(horizon, bounds[0])])
         self._ubx = np.concatenate([upper.ravel(order="F"), np.full(horizon, bounds[1])])
         self._sizes = (n, horizon, scale, current_scale, position)
+        self._current_bounds = bounds
         self._hold = hold
 
     def reset(self) -> None:
@@ -279,7 +280,7 @@ class NonlinearMPC:
                                 f"{stats.get('iter_count', '?')} iterations at state {measured.tolist()} and "
                                 f"reference {reference:g} m; no current is returned")
         primal = np.asarray(solution["x"]).ravel()
-        current = float(np.clip(primal[n * (horizon + 1)], *(np.asarray(self.current_limits) / current_scale)))
+        current = float(np.clip(primal[n * (horizon + 1)], *self._current_bounds))
         self._guess = self._shifted(primal, n)
         self._multipliers = (self._shifted(np.asarray(solution["lam_x"]).ravel(), n),
                              np.concatenate([np.asarray(solution["lam_g"]).ravel()[n:], np.zeros(n)]))
