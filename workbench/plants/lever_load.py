@@ -27,14 +27,12 @@ referred to the piston, ``ML·g·L·sin(angle to vertical)/e``, is an external `
 
 from __future__ import annotations
 
-import math
-from dataclasses import dataclass, replace
+from dataclasses import dataclass
 
 import casadi as ca
-from scipy.optimize import minimize_scalar
 
 from workbench.errors import ParameterError
-from workbench.plants.servo import StrokeResonance, ValveControlledServo
+from workbench.plants.servo import ValveControlledServo
 from workbench.plants.validation import require_positive
 
 
@@ -159,10 +157,8 @@ class LeverServo(ValveControlledServo):
 
     def _lever_acceleration(self, x, u):
         position, velocity, pressure_a, pressure_b, _ = self._unpack(x)
-        # the parent's force balance divided by m_rod, times m_rod: the net force on the piston, N
-        mass_force = self.load.mass * self._acceleration(velocity, pressure_a, pressure_b, u[1])
         inertial = 0.5 * self.lever.equivalent_mass_slope(position) * velocity**2
-        return (mass_force - inertial) / self.equivalent_mass(position)
+        return (self._net_force(velocity, pressure_a, pressure_b, u[1]) - inertial) / self.equivalent_mass(position)
 
     def ode(self, x, u) -> list:
         derivatives = super().ode(x, u)
@@ -173,22 +169,3 @@ class LeverServo(ValveControlledServo):
         outputs = super().output(x, u)
         outputs[2] = self._lever_acceleration(x, u)
         return outputs + [self.lever.joint_angle(x[0]), self.lever.load_position(x[0])]
-
-    def characteristics(self, point):
-        """As :meth:`ValveControlledServo.characteristics`, with the position-dependent mass Mt(xp)."""
-        base = super().characteristics(point)
-        omega_spring = math.sqrt(base.K_h / self.equivalent_mass(base.position))
-        omega_h, delta_h = self._resonant_pair(point, omega_spring)
-        return replace(base, omega_h=omega_h, delta_h=delta_h, omega_h_spring=omega_spring)
-
-    def minimum_resonance(self) -> StrokeResonance:
-        """Lowest √(K_h/Mt(xp)) over the stroke and where it lies (eq. 4-26a with the lever mass)."""
-        low, high = self.actuator.position_range
-        margin = 1e-9 * (high - low)
-        result = minimize_scalar(self._resonance_squared, bounds=(low + margin, high - margin), method="bounded",
-                                 options={"xatol": 1e-10 * (high - low)})
-        position = float(result.x)
-        return StrokeResonance(position, math.sqrt(result.fun), self.hydraulic_spring(position))
-
-    def _resonance_squared(self, position: float) -> float:
-        return self.hydraulic_spring(position) / self.equivalent_mass(position)

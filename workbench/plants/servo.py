@@ -195,10 +195,17 @@ class ValveControlledServo(Plant):
             derivatives.append(beta / volume_b * (-q_b + area_b * velocity + leak_b))
         return derivatives + dynamics.derivatives(spool_states, command)
 
-    def _acceleration(self, velocity, pressure_a, pressure_b, load_force):
+    def _net_force(self, velocity, pressure_a, pressure_b, load_force):
+        """Hydraulic force less friction and load on the piston, N (eq. 4-8)."""
         area_a, area_b = self.actuator.displacements
-        force = area_a * pressure_a - area_b * pressure_b - self.load.friction_force(velocity) - load_force
-        return force / self.load.mass
+        return area_a * pressure_a - area_b * pressure_b - self.load.friction_force(velocity) - load_force
+
+    def _acceleration(self, velocity, pressure_a, pressure_b, load_force):
+        return self._net_force(velocity, pressure_a, pressure_b, load_force) / self.load.mass
+
+    def equivalent_mass(self, position: float) -> float:
+        """Mt at ``position``, kg: the load's mass (a lever load makes it depend on the position)."""
+        return self.load.mass
 
     def output(self, x, u) -> list:
         position, velocity, pressure_a, pressure_b, _ = self._unpack(x)
@@ -261,17 +268,19 @@ class ValveControlledServo(Plant):
         return self.fluid.bulk_modulus * spring
 
     def minimum_resonance(self) -> StrokeResonance:
-        """Lowest √(K_h/Mt) over the stroke and where it lies (Rydberg eq. 4-26a, ex. 4.1.1)."""
+        """Lowest √(K_h/Mt) over the stroke and where it lies (Rydberg eq. 4-26a, ex. 4.1.1; Mt from
+        :meth:`equivalent_mass`)."""
         low, high = self.actuator.position_range
         if not math.isfinite(high - low):
             centre = 0.0 if not math.isfinite(low + high) else (low + high) / 2
             spring = self.hydraulic_spring(centre)
-            return StrokeResonance(centre, math.sqrt(spring / self.load.mass), spring)
+            return StrokeResonance(centre, math.sqrt(spring / self.equivalent_mass(centre)), spring)
         margin = 1e-9 * (high - low)
-        result = minimize_scalar(lambda x: self.hydraulic_spring(x), bounds=(low + margin, high - margin),
-                                 method="bounded", options={"xatol": 1e-10 * (high - low)})
-        spring = float(result.fun)
-        return StrokeResonance(float(result.x), math.sqrt(spring / self.load.mass), spring)
+        result = minimize_scalar(lambda x: self.hydraulic_spring(x) / self.equivalent_mass(x),
+                                 bounds=(low + margin, high - margin), method="bounded",
+                                 options={"xatol": 1e-10 * (high - low)})
+        position = float(result.x)
+        return StrokeResonance(position, math.sqrt(result.fun), self.hydraulic_spring(position))
 
     def load_coefficients(self, point: OperatingPoint) -> tuple[float, float]:
         """(K_qi, K_ce) referred to the load flow and load pressure at ``point`` (exact derivatives)."""
@@ -298,7 +307,7 @@ class ValveControlledServo(Plant):
         """ωh, δh, K_h, K_qi, K_ce and K_pi at ``point`` (see :class:`HydraulicCharacteristics`)."""
         position = float(point.state[0])
         spring = self.hydraulic_spring(position)
-        omega_spring = math.sqrt(spring / self.load.mass)
+        omega_spring = math.sqrt(spring / self.equivalent_mass(position))
         omega_h, delta_h = self._resonant_pair(point, omega_spring)
         k_qi, k_ce = self.load_coefficients(point)
         return HydraulicCharacteristics(
