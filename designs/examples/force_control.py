@@ -38,26 +38,17 @@ from workbench.reproduction import Comparison
 
 STEP_CURRENT = 0.030          # Fig. 3: 30 mA step
 CURRENT_LIMIT = 0.030         # valve current limit of the PI loop (assumed: the paper gives no rated current)
-#: Table 1 cylinder: piston area A (m²), viscous coefficient B (N·s/m), Coulomb friction F_c (N), mass m_p (kg)
-PISTON_AREA, VISCOUS_FRICTION, COULOMB_FRICTION, PISTON_MASS = 1.7671e-4, 1000.0, 100.0, 0.1
-CHAMBER_VOLUME = 1.9439e-5   # Table 1 V_0: oil volume of each chamber at mid-stroke, m³
-#: Table 1 pipe line (A_pl, L_pl) with the Table 1 oil
-LINE = dict(area=3.1669e-5, length=0.5, density=867.0, bulk_modulus=1.2e9)
+#: Table 1 servo: its cylinder (piston area A m², viscous coefficient B N·s/m, Coulomb friction F_c N, mass m_p kg,
+#: chamber volume V_0 m³ at mid-stroke) and its pipe line (A_pl, L_pl) with the Table 1 oil, one definition
+TABLE_1 = FlapperNozzleForceServo()
+PISTON_AREA, VISCOUS_FRICTION, COULOMB_FRICTION = TABLE_1.piston_area, TABLE_1.viscous_friction, TABLE_1.coulomb_friction
+PISTON_MASS, CHAMBER_VOLUME, LINE = TABLE_1.piston_mass, TABLE_1.chamber_volume, TABLE_1.line
 DERIVED = "derived, not printed (digest [C] value; the paper prints no results)"
 #: Fig. 3 drives the bare cylinder: a 1 µg pendulum (J_L/r² = 2.5e-8 kg against m_p = 0.1 kg) stands for no load
 NO_LOAD = Pendulum(mass=1e-9)
 #: PI force test (assumed, Fig. 6 prints none): hold 200 N, step to 300 N; the flow-inversion comparison filters
 #: the step (first order, τ = 10 ms) so that its Ḟ_ref exists, and runs both controllers on that reference
 HOLDING_FORCE, TARGET_FORCE, REFERENCE_TIME_CONSTANT = 200.0, 300.0, 0.010
-
-
-def operating_point(valve: FlapperNozzleValve, current: float, load_pressure: float = 0.0) -> OperatingPoint:
-    """Steady valve state at ``current`` (A) with matched port pressures P_A,B = (P_s ± P_L)/2."""
-    ps = valve.supply_pressure
-    guess = dict(theta=0.0, omega=0.0, p1=0.95 * ps, p2=0.95 * ps, pr=0.1 * ps,
-                 xs=-valve.ideal_spool_gain * current, vs=0.0)
-    fixed = dict(current=current, pa=(ps + load_pressure) / 2, pb=(ps - load_pressure) / 2)
-    return valve.steady_state(fixed, guess)
 
 
 @functools.lru_cache(maxsize=None)
@@ -68,7 +59,7 @@ def step_response(valve: FlapperNozzleValve, current: float = STEP_CURRENT, dura
     Returns the time grid (s) and the outputs (rows: ``spool_position``, ``flow_a``, ``flow_b``,
     ``flapper``) with the load ports at P_s/2.
     """
-    start = operating_point(valve, 0.0)
+    start = valve.operating_point(0.0)
     step_input = np.array([current, *start.input[1:]])
     scale = valve.state_scale
     x = ca.SX.sym("x", len(scale))
@@ -93,7 +84,7 @@ def piston_step_response(valve: FlapperNozzleValve, current: float = STEP_CURREN
     Starts at rest, spool centred, lines at P_s/2. Returns the time grid (s) and the servo's states
     (rows, :attr:`FlapperNozzleForceServo.state_names`; ``xs`` is −x_v).
     """
-    servo = FlapperNozzleForceServo(valve=valve, line=TransmissionLine(**LINE), load=NO_LOAD)
+    servo = FlapperNozzleForceServo(valve=valve, line=LINE, load=NO_LOAD)
     scale = servo.state_scale
     x = ca.SX.sym("x", len(scale))
     ode = servo.function(x * scale, current)[0] / scale
@@ -108,7 +99,7 @@ def line_pressure_response(line: TransmissionLine | None, omega: np.ndarray,
     The line's ladder ends in the chamber's capacitance V_0/β (as in :class:`FlapperNozzleForceServo`);
     ``line=None`` is the chamber alone, ``1/(jω·V_0/β)``.
     """
-    beta = LINE["bulk_modulus"]
+    beta = LINE.bulk_modulus
     if line is None:
         return 1 / (1j * omega * chamber_volume / beta)
     x, flow = ca.SX.sym("x", len(line.state_names)), ca.SX.sym("q")
@@ -317,7 +308,7 @@ class ForceTest(NamedTuple):
 def force_test() -> ForceTest:
     """The :class:`ForceTest` (cached)."""
     servo = FlapperNozzleForceServo(valve=FlapperNozzleValve.table_1(ARMATURE_STIFFNESS_CORRECTED),
-                                    line=TransmissionLine(**LINE))
+                                    line=LINE)
     start = holding_point(servo, HOLDING_FORCE)
     gains = pi_gains(force_plant(servo, start))
     return ForceTest(servo, start, gains, flow_inversion_law(servo, start, gains))
@@ -348,8 +339,8 @@ def tracking_measures(time: np.ndarray, outputs: np.ndarray) -> tuple[float, flo
 def comparisons() -> list[Comparison]:
     stiff = FlapperNozzleValve.table_1(ARMATURE_STIFFNESS_CORRECTED)
     printed = FlapperNozzleValve.table_1(ARMATURE_STIFFNESS_AS_PRINTED)
-    null = operating_point(stiff, 0.0)
-    point = operating_point(stiff, STEP_CURRENT)
+    null = stiff.operating_point(0.0)
+    point = stiff.operating_point(STEP_CURRENT)
     spool = float(stiff.outputs(point.state, point.input)[0])
     state = dict(zip(stiff.state_names, point.state))
     time, outputs = step_response(stiff)
@@ -357,15 +348,15 @@ def comparisons() -> list[Comparison]:
     t_10, t_63, t_90, t_95 = (crossing_time(time, outputs[0], f * final) for f in (0.1, 0.632, 0.9, 0.95))
     fast_time, fast = step_response(printed, duration=0.05, samples=10001)
     frequency, peak_to_peak = limit_cycle(fast_time, fast[0])
-    unstable = max(np.linalg.eigvals(printed.jacobians(operating_point(printed, STEP_CURRENT))[0]).real)
+    unstable = max(np.linalg.eigvals(printed.jacobians(printed.operating_point(STEP_CURRENT))[0]).real)
     speed, load = loaded_piston_speed(stiff, spool)
     ps = stiff.supply_pressure
     no_load_flow = float(stiff.port_flows(spool, ps / 2, ps / 2)[0])
     armature = math.sqrt(stiff.armature_feedback_stiffness / stiff.inertia)
     kinematic = f"the ideal x_v = K_t·i/(K_f·L_fb) = {stiff.ideal_spool_gain * STEP_CURRENT * 1e3:.4f} mm"
-    line = TransmissionLine(**LINE)
+    line = LINE
     _, forces = force_control_runs()["PI, step"]
-    beta = LINE["bulk_modulus"]
+    beta = LINE.bulk_modulus
     stroke = 2 * CHAMBER_VOLUME / PISTON_AREA      # V_0 = A·stroke/2 with no dead volume
     bare = SymmetricCylinder(piston_area=PISTON_AREA, stroke=stroke)
     with_line = SymmetricCylinder(piston_area=PISTON_AREA, stroke=stroke, line_volume=line.capacitance * beta)
@@ -467,7 +458,7 @@ def _step_figure():
     stiff = FlapperNozzleValve.table_1(ARMATURE_STIFFNESS_CORRECTED)
     time, outputs = step_response(stiff)
     spool.append(Curve("K_θ = 9.45, valve alone, ports at P_s/2 (the rows' t_63)", 1e3 * time, 1e3 * outputs[0], "--"))
-    point = operating_point(stiff, STEP_CURRENT)
+    point = stiff.operating_point(STEP_CURRENT)
     opening = float(stiff.outputs(point.state, point.input)[0])
     ends = [0.0, 1e3 * piston_step_response(stiff)[0][-1]]
     spool.append(Curve(f"steady opening {1e3 * opening:.4f} mm (digest 0.8214)", ends, [1e3 * opening] * 2, ":"))
@@ -482,7 +473,7 @@ def _line_figure():
     """P_cyl/Q_valve with the piston blocked: the Table 1 line (model ladder and a fine one) and no line."""
     from workbench.report.figures import frequency_response_figure
     omega = np.logspace(2.0, 5.0, 1200)
-    line = TransmissionLine(**LINE)
+    line = LINE
     responses = [(f"line, {line.segments} π segments (the servo model)", omega, line_pressure_response(line, omega)),
                  ("line, 40 π segments (≈ distributed)", omega,
                   line_pressure_response(replace(line, segments=40), omega)),

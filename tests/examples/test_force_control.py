@@ -22,8 +22,7 @@ from workbench.plants.flapper_nozzle import (
     ARMATURE_STIFFNESS_CORRECTED,
     FlapperNozzleValve,
 )
-from workbench.plants.flapper_nozzle_servo import FlapperNozzleForceServo, Pendulum
-from workbench.plants.transmission_line import TransmissionLine
+from workbench.plants.flapper_nozzle_servo import FlapperNozzleForceServo, Pendulum, table_1_line
 
 EXAMPLE = Path(__file__).parents[2] / "designs" / "examples" / "force_control.py"
 #: Table 1 as printed contradicts Fig. 3 (a settling step): each such row must carry a note
@@ -57,7 +56,7 @@ def test_step_response_digest_numbers(rows):
 @pytest.mark.parametrize("current", [0.0, 0.03, -0.02])
 def test_exact_jacobian_at_steady_states(example, stiffness, current):
     valve = FlapperNozzleValve.table_1(stiffness)
-    assert_exact_jacobian_matches_finite_differences(valve, example.operating_point(valve, current, 3e6))
+    assert_exact_jacobian_matches_finite_differences(valve, valve.operating_point(current, 3e6))
 
 
 @pytest.mark.parametrize("side", [1.0, -1.0])
@@ -77,7 +76,7 @@ def test_null_pilot_pressures_match_the_orifice_bridge(example, valve):
     r = math.pi * valve.return_diameter ** 2 / 4
     k = (2 * n / r) ** 2
     p1 = a * a * valve.supply_pressure / (a * a + n * n / (1 + k))
-    state = example.operating_point(valve, 0.0).state
+    state = valve.operating_point(0.0).state
     assert state[2] == pytest.approx(p1, rel=1e-5)
     assert state[3] == pytest.approx(p1, rel=1e-5)
     assert state[4] == pytest.approx(k * p1 / (1 + k), rel=1e-5)
@@ -106,7 +105,7 @@ def test_steady_spool_opening_approaches_the_feedback_balance(example):
     # the stiffer the armature the more torque it takes, so x_v < K_t·i/(K_f·L_fb); within 2.5 % (digest §3)
     for stiffness in READINGS:
         valve = FlapperNozzleValve.table_1(stiffness)
-        point = example.operating_point(valve, 0.03)
+        point = valve.operating_point(0.03)
         spool = valve.outputs(point.state, point.input)[0]
         assert 0.975 < spool / (valve.ideal_spool_gain * 0.03) < 1.0
 
@@ -114,7 +113,7 @@ def test_steady_spool_opening_approaches_the_feedback_balance(example):
 # -- the 30 mA step on the nonlinear model ---------------------------------------------------------------
 def test_step_settles_to_the_steady_state_with_the_corrected_stiffness(example, valve):
     time, outputs = example.step_response(valve, duration=0.05, samples=501)
-    point = example.operating_point(valve, 0.03)
+    point = valve.operating_point(0.03)
     assert outputs[0, -1] == pytest.approx(valve.outputs(point.state, point.input)[0], rel=1e-3)
     assert np.max(np.abs(outputs[3])) < valve.null_gap  # the flapper never reaches the seat
 
@@ -135,7 +134,8 @@ def test_invalid_parameters_raise(valve, name, value):
 
 # -- transmission line (digest §1.5) -----------------------------------------------------------------------
 def line(segments):
-    return TransmissionLine(area=3.1669e-5, length=0.5, density=867.0, bulk_modulus=1.2e9, segments=segments)
+    """Table 1's line (A_pl 3.1669e-5 m², L_pl 0.5 m, ρ 867 kg/m³, β 1.2e9 Pa) in ``segments`` π segments."""
+    return table_1_line(FlapperNozzleValve.table_1(), segments)
 
 
 @pytest.mark.parametrize("segments", [1, 3])

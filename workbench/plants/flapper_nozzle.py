@@ -52,7 +52,7 @@ from dataclasses import dataclass, replace
 import numpy as np
 
 from workbench.plants import smooth
-from workbench.plants.base import Plant
+from workbench.plants.base import OperatingPoint, Plant
 from workbench.plants.validation import require_non_negative, require_positive
 
 #: the "armature rotational angle–torque gain" as printed in Table 1 (digest §2, §3: suspect)
@@ -182,6 +182,14 @@ class FlapperNozzleValve(Plant):
     def spool_area(self) -> float:
         """A_s = π d_s²/4, m²."""
         return math.pi * self.spool_diameter ** 2 / 4
+
+    def operating_point(self, current: float, load_pressure: float = 0.0) -> OperatingPoint:
+        """Steady valve state at ``current`` (A) with matched port pressures P_A,B = (P_s ± P_L)/2 (Pa)."""
+        ps = self.supply_pressure
+        guess = dict(theta=0.0, omega=0.0, p1=0.95 * ps, p2=0.95 * ps, pr=0.1 * ps,
+                     xs=-self.ideal_spool_gain * current, vs=0.0)
+        return self.steady_state(dict(current=current, pa=(ps + load_pressure) / 2, pb=(ps - load_pressure) / 2),
+                                 guess)
 
     @property
     def ideal_spool_gain(self) -> float:

@@ -36,6 +36,12 @@ from workbench.plants.validation import require_non_negative, require_positive
 GRAVITY = 9.81
 
 
+def table_1_line(valve: FlapperNozzleValve, segments: int = 4) -> TransmissionLine:
+    """Table 1's pipe between valve and cylinder (A_pl = 3.1669e-5 m², L_pl = 0.5 m) with the valve's oil."""
+    return TransmissionLine(area=3.1669e-5, length=0.5, density=valve.density, bulk_modulus=valve.bulk_modulus,
+                            segments=segments)
+
+
 @dataclass(frozen=True, kw_only=True)
 class Pendulum:
     """Point-mass pendulum driven by the rod through a lever (assumed data; the paper gives none).
@@ -98,8 +104,7 @@ class FlapperNozzleForceServo(Plant):
     """
 
     valve: FlapperNozzleValve = field(default_factory=FlapperNozzleValve.table_1)
-    line: TransmissionLine = field(default_factory=lambda: TransmissionLine(
-        area=3.1669e-5, length=0.5, density=867.0, bulk_modulus=1.2e9))
+    line: TransmissionLine = field(default_factory=lambda: table_1_line(FlapperNozzleValve.table_1()))
     piston_area: float = 1.7671e-4
     chamber_volume: float = 1.9439e-5
     leakage_resistance: float = 1e15
@@ -178,9 +183,7 @@ class FlapperNozzleForceServo(Plant):
     def rest_state(self, force: float = 0.0) -> np.ndarray:
         """A state at rest holding ``force`` (N) against gravity, spool centred and both lines at uniform pressure."""
         ps = self.valve.supply_pressure
-        null = self.valve.steady_state(dict(current=0.0, pa=ps / 2, pb=ps / 2),
-                                       dict(theta=0.0, omega=0.0, p1=0.95 * ps, p2=0.95 * ps, pr=0.1 * ps,
-                                            xs=0.0, vs=0.0)).state
+        null = self.valve.operating_point(0.0).state
         n = self.line.segments
         half = force / (2 * self.piston_area)
         line_a = [0.0] * n + [ps / 2 + half] * (n + 1)
