@@ -35,6 +35,7 @@ from dataclasses import dataclass
 import casadi as ca
 import numpy as np
 
+from workbench.plants import smooth
 from workbench.plants.base import OperatingPoint, Plant
 from workbench.plants.servo import ValveControlledServo
 from workbench.plants.validation import require_non_negative, require_positive
@@ -100,7 +101,7 @@ class LuGreFriction:
 
     def _speed(self, velocity):
         """Smooth |v| = √(v² + w²), m/s."""
-        return (velocity * velocity + self.velocity_width ** 2) ** 0.5
+        return smooth.magnitude(velocity, self.velocity_width)
 
     def deflection_rate(self, velocity, deflection):
         """ż = v − σ₀·|v|·z/g(v), m/s."""

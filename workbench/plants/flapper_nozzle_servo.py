@@ -153,7 +153,7 @@ class FlapperNozzleForceServo(Plant):
 
     def friction(self, velocity):
         """F_fr(v), N (§1.6, smooth)."""
-        speed = (velocity * velocity + self.velocity_width ** 2) ** 0.5
+        speed = smooth.magnitude(velocity, self.velocity_width)
         decay = ca.exp(-speed / self.stribeck_velocity)
         level = self.coulomb_friction + (self.static_friction - self.coulomb_friction) * decay
         return level * smooth.sign(velocity, self.velocity_width) + self.viscous_friction * velocity

@@ -39,3 +39,8 @@ def clip(x, limit: float, width: float):
 def sign(x, width: float):
     """Smooth ``sign(x) = tanh(x/width)``; used for Coulomb friction with ``width`` a velocity."""
     return ca.tanh(x / width)
+
+
+def magnitude(x, width: float):
+    """Smooth ``|x| = √(x² + width²)`` (≥ width, exact for ``|x| ≫ width``); used for speeds in friction laws."""
+    return (x * x + width**2) ** 0.5
