@@ -102,12 +102,9 @@ def _results_summary(results: dict) -> str:
 
 
 def _write_design_report(results: dict, directory: Path, terminal: Terminal) -> None:
-    """``results.json`` and ``index.html`` of a design run; the page is rendered before anything is written."""
-    from workbench.files import write_atomic
-    from workbench.report import render_html
-    page = render_html(results)
-    write_atomic(directory / "results.json", json.dumps(results, indent=1, ensure_ascii=False))
-    write_atomic(directory / "index.html", page)
+    """``results.json`` and ``index.html`` of a design run (:func:`workbench.report.write_report`)."""
+    from workbench.report import write_report
+    write_report(results, directory, with_results=True)
     terminal.progress(f"wrote {directory / 'index.html'} and {directory / 'results.json'}")
 
 

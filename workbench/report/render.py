@@ -6,6 +6,7 @@ no scripts and no external requests, so ``index.html`` can be mailed or archived
 
 from __future__ import annotations
 
+import json
 import os
 from importlib.resources import files
 from pathlib import Path
@@ -141,8 +142,8 @@ def render_html(results: Mapping) -> str:
                        sections=_sections(results, figures), quantities=QUANTITIES)
 
 
-def write_report(results: Mapping, directory: str | os.PathLike) -> Path:
-    """Write ``index.html`` of ``results`` into ``directory`` atomically.
+def write_report(results: Mapping, directory: str | os.PathLike, with_results: bool = False) -> Path:
+    """Write ``index.html`` of ``results`` (and, ``with_results``, ``results.json``) into ``directory`` atomically.
 
     The page is rendered first (bad results write nothing), then written by
     :func:`workbench.files.write_atomic`: a temporary file in ``directory``, fsync, ``os.replace``.
@@ -155,6 +156,8 @@ def write_report(results: Mapping, directory: str | os.PathLike) -> Path:
         A results dictionary (see :func:`render_html`).
     directory : str or path-like
         Report directory, created with its parents if needed.
+    with_results : bool
+        Write ``results.json`` beside the page (after rendering, so bad results write neither).
 
     Returns
     -------
@@ -162,4 +165,6 @@ def write_report(results: Mapping, directory: str | os.PathLike) -> Path:
         The path of ``index.html``.
     """
     page = render_html(results)
+    if with_results:
+        write_atomic(Path(directory) / "results.json", json.dumps(results, indent=1, ensure_ascii=False))
     return write_atomic(Path(directory) / "index.html", page)

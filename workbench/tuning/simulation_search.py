@@ -7,7 +7,7 @@ is scored by its RMS tracking error plus a valve-effort term, and is penalised f
 above the rated current or a chamber pressure outside (0, ps). Continuous parameters are searched
 by Nelder–Mead in log space inside their bounds; an integer parameter (the horizon) by enumerating
 its candidates, each with its own Nelder–Mead. The result carries the certified measures of the
-best candidate from a final, separate run.
+best candidate from its own runs.
 """
 
 from __future__ import annotations
@@ -94,23 +94,26 @@ class SimulationSearch:
         self.servo, self.build, self.bounds, self.cases = servo, build, dict(bounds), tuple(cases)
         self.choices, self.effort_weight, self.max_evaluations = choices, effort_weight, max_evaluations
 
+    def _violation(self, outcome) -> float:
+        """How far a run leaves the rated current and (0, ps), as a sum of normalized excesses (0: inside)."""
+        rated, supply = self.servo.valve.rated_current, self.servo.supply_pressure
+        low, high = outcome.pressure_range
+        return (max(0.0, outcome.peak_current / rated - 1.0 - 1e-9) + max(0.0, -low / supply)
+                + max(0.0, high / supply - 1.0))
+
     def _score(self, values: dict) -> tuple[float, tuple]:
         try:
             contender = self.build(values)
             outcomes = tuple(study.run(self.servo, contender, case) for case in self.cases)
         except WorkbenchError:
             return FAILED, ()
-        rated, supply = self.servo.valve.rated_current, self.servo.supply_pressure
-        score = 0.0
-        for outcome in outcomes:
-            low, high = outcome.pressure_range
-            violation = (max(0.0, outcome.peak_current / rated - 1.0) + max(0.0, -low / supply)
-                         + max(0.0, high / supply - 1.0))
-            score += outcome.rms_error + self.effort_weight * outcome.rms_current + 1e3 * violation * outcome.rms_error
+        score = sum(o.rms_error * (1.0 + 1e3 * self._violation(o)) + self.effort_weight * o.rms_current
+                    for o in outcomes)
         return score, outcomes
 
     def tune(self, start: Mapping[str, float]) -> SearchResult:
-        """Search from ``start`` (every bounded name, and the integer one if any) and certify the best."""
+        """Search from ``start`` (every bounded name, and the integer one if any); the result carries the best
+        candidate's own closed-loop runs (the simulation is deterministic: they are its evidence)."""
         clock = time.perf_counter()
         names = list(self.bounds)
         missing = [name for name in names if name not in start]
@@ -120,27 +123,25 @@ class SimulationSearch:
         high = np.log([self.bounds[n][1] for n in names])
         x0 = np.clip(np.log([float(start[n]) for n in names]), low, high)
         candidates = [None] if self.choices is None else list(self.choices[1])
-        evaluations, best = 0, (math.inf, None)
+        runs: dict = {}  # values -> (score, outcomes) of every simulated candidate
         for candidate in candidates:
             fixed = {} if candidate is None else {self.choices[0]: int(candidate)}
 
-            def objective(z):
-                nonlocal evaluations
-                evaluations += 1
-                values = {**fixed, **{n: float(math.exp(v)) for n, v in zip(names, np.clip(z, low, high))}}
-                return self._score(values)[0]
+            def values_of(z, fixed=fixed):
+                return {**fixed, **{n: float(math.exp(v)) for n, v in zip(names, np.clip(z, low, high))}}
+
+            def objective(z, values_of=values_of):
+                values = values_of(z)
+                key = tuple(sorted(values.items()))
+                if key not in runs:
+                    runs[key] = self._score(values)
+                return runs[key][0]
 
             # the first simplex spans a factor e³ on each axis (inside the bounds): weights span decades
             simplex = np.vstack([x0] + [np.clip(x0 + 3.0 * np.eye(len(names))[k] * np.where(x0 + 3.0 <= high, 1, -1),
                                                 low, high) for k in range(len(names))])
-            result = minimize(objective, x0, method="Nelder-Mead",
-                              options={"maxfev": self.max_evaluations, "xatol": 1e-2, "fatol": 1e-9,
-                                       "initial_simplex": simplex})
-            values = {**fixed, **{n: float(math.exp(v)) for n, v in zip(names, np.clip(result.x, low, high))}}
-            if result.fun < best[0]:
-                best = (float(result.fun), values)
-        score, outcomes = self._score(best[1])  # the certificate: a separate run of the best candidate
-        rated, supply = self.servo.valve.rated_current, self.servo.supply_pressure
-        feasible = bool(outcomes) and all(o.peak_current <= rated * (1 + 1e-9) and 0 < o.pressure_range[0]
-                                          and o.pressure_range[1] < supply for o in outcomes)
-        return SearchResult(best[1], score, evaluations + 1, time.perf_counter() - clock, outcomes, feasible)
+            minimize(objective, x0, method="Nelder-Mead",
+                     options={"maxfev": self.max_evaluations, "xatol": 1e-2, "fatol": 1e-9, "initial_simplex": simplex})
+        key, (score, outcomes) = min(runs.items(), key=lambda item: item[1][0])
+        feasible = bool(outcomes) and all(self._violation(o) == 0.0 for o in outcomes)
+        return SearchResult(dict(key), score, len(runs), time.perf_counter() - clock, outcomes, feasible)
