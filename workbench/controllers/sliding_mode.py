@@ -56,7 +56,7 @@ import casadi as ca
 import control
 import numpy as np
 
-from workbench.controllers.parameters import Parameter
+from workbench.controllers.parameters import Parameter, Parameterised
 from workbench.controllers.protocol import saturate
 from workbench.errors import ParameterError
 from workbench.plants.servo import ValveControlledServo
@@ -161,7 +161,7 @@ def project(rate, estimate, lower: float, upper: float, width: float):
 
 
 @dataclass(frozen=True, kw_only=True)
-class BacksteppingLaw:
+class BacksteppingLaw(Parameterised):
     """Common structure of the backstepping controllers: gains, reference, model, the law's core."""
 
     model: ValveControlledServo
@@ -194,12 +194,11 @@ class BacksteppingLaw:
         for name, unit in self.parameter_units.items():
             check = require_non_negative if name in self.non_negative else require_positive
             check(owner, name, getattr(self, name), unit)
-        for name, pair in self.bounds.items():
-            if name not in self.parameter_units:
-                raise ParameterError("bounds", name, f"one of {sorted(self.parameter_units)}", owner)
-            lower, upper = pair
-            if not (np.isfinite(lower) and np.isfinite(upper)) or not 0 < lower < upper:
-                raise ParameterError(f"bounds[{name!r}]", pair, "a (lower, upper) pair with 0 < lower < upper", owner)
+        self._check_bounds()
+        for name, (lower, _) in self.bounds.items():
+            if not lower > 0:  # the gains are tuned in log space
+                raise ParameterError(f"bounds[{name!r}]", self.bounds[name], "a (lower, upper) pair with 0 < lower",
+                                     owner)
 
     # -- the Controller protocol ------------------------------------------------------------------
     @property
@@ -215,11 +214,7 @@ class BacksteppingLaw:
     @property
     def parameters(self) -> tuple[Parameter, ...]:
         """All parameters, named ``name.parameter`` (e.g. ``bsmc.k1``)."""
-        result = []
-        for key, unit in self.parameter_units.items():
-            lower, upper = self.bounds.get(key, (None, None))
-            result.append(Parameter(f"{self.name}.{key}", float(getattr(self, key)), lower, upper, unit))
-        return tuple(result)
+        return tuple(replace(p, name=f"{self.name}.{p.name}") for p in Parameterised.parameters.fget(self))
 
     @property
     def parameter_vector(self) -> np.ndarray:
@@ -235,7 +230,7 @@ class BacksteppingLaw:
         if unknown:
             raise ParameterError(", ".join(sorted(unknown)), dict(values), f"names among {sorted(known)}",
                                  type(self).__name__)
-        return replace(self, **{key.split(".", 1)[1]: float(value) for key, value in values.items()})
+        return Parameterised.with_values(self, {key.split(".", 1)[1]: float(value) for key, value in values.items()})
 
     @functools.cached_property
     def function(self) -> ca.Function:
