@@ -28,9 +28,9 @@ from typing import Protocol
 
 import control
 import numpy as np
-from scipy.optimize import brentq, root
+from scipy.optimize import root
 
-from workbench.analysis.frequency import evaluate, frequency_grid, real_axis_crossings, sample_time
+from workbench.analysis.frequency import evaluate, frequency_grid, real_axis_crossings, refined_roots, sample_time
 from workbench.errors import ParameterError
 from workbench.plants.validation import require_non_negative, require_positive
 
@@ -346,17 +346,13 @@ def _is_stable(loop: control.StateSpace, describing_function: DescribingFunction
 def _real_intersections(loop: control.StateSpace, describing_function: DescribingFunction,
                         amplitudes: np.ndarray) -> list[tuple[float, float]]:
     """(a, ω) with ``N(a)·L(jω) = −1`` for a real N: L real at ω, ``N(a) = −1/L(jω)`` solved by brentq."""
-    crossings = real_axis_crossings(loop)
-    logs = np.log(amplitudes)
     gains = describing_function.gain(amplitudes).real
     found = []
-    for omega in crossings:
+    for omega in real_axis_crossings(loop):
         value = evaluate(loop, omega)[0].real
-        residual = gains * value + 1.0
-        for k in np.nonzero(np.sign(residual[:-1]) * np.sign(residual[1:]) < 0)[0]:
-            log_a = brentq(lambda z: float(describing_function.gain(math.exp(z)).real) * value + 1.0,
-                           logs[k], logs[k + 1], xtol=1e-14, rtol=1e-13)
-            found.append((math.exp(log_a), omega))
+        roots = refined_roots(lambda a: float(describing_function.gain(a).real) * value + 1.0, amplitudes,
+                              gains * value + 1.0)
+        found.extend((a, omega) for a in roots)
     return found
 
 

@@ -65,14 +65,18 @@ def evaluate(system: control.StateSpace, omega: np.ndarray | float) -> np.ndarra
     return (c @ solutions)[:, 0, 0] + d[0, 0]
 
 
+def to_continuous(system: control.StateSpace, roots: np.ndarray) -> np.ndarray:
+    """Roots of ``system`` as s-plane values: a discrete system's mapped by ``s = ln(z)/Ts`` (z = 0 dropped)."""
+    dt = sample_time(system)
+    if not dt:
+        return roots
+    roots = roots[np.abs(roots) > 0]
+    return np.log(roots.astype(complex)) / dt
+
+
 def continuous_poles_and_zeros(system: control.StateSpace) -> np.ndarray:
     """Poles and zeros as s-plane values (a discrete system's mapped by ``s = ln(z)/Ts``)."""
-    roots = np.concatenate([system.poles(), system.zeros()])
-    dt = sample_time(system)
-    if dt:
-        roots = roots[np.abs(roots) > 0]
-        roots = np.log(roots.astype(complex)) / dt
-    return roots
+    return to_continuous(system, np.concatenate([system.poles(), system.zeros()]))
 
 
 #: a "crossing" of the negative real axis this far inside the origin is the locus passing through a zero, dB

@@ -16,7 +16,7 @@ import casadi as ca
 import control
 import numpy as np
 
-from workbench.analysis.frequency import frequency_grid, gain_crossovers, peak, phase_crossovers, sample_time
+from workbench.analysis.frequency import frequency_grid, gain_crossovers, peak, phase_crossovers, to_continuous
 from workbench.errors import ParameterError
 from workbench.specs.base import Evidence, Proxy, Spec
 
@@ -226,10 +226,7 @@ class DampingSpec(Spec):
 
     def measure(self, evidence: Evidence) -> float:
         system = evidence.analysis.loop.system
-        poles = system.poles()
-        dt = sample_time(system)
-        if dt:
-            poles = np.log(poles[np.abs(poles) > 0].astype(complex)) / dt
+        poles = to_continuous(system, system.poles())
         oscillatory = poles[(poles.imag > 0) & (np.abs(poles) <= self.frequency_limit)]
         return float(np.min(-oscillatory.real / np.abs(oscillatory))) if oscillatory.size else 1.0
 
