@@ -202,11 +202,16 @@ class LoopAnalysis:
         return abs(load_force) / self.static_stiffness
 
 
+def _far_below(system: control.StateSpace) -> tuple[float, float]:
+    """Two frequencies 10⁶ and 10⁷ times below the slowest non-zero pole or zero, rad/s: a DC limit's probes."""
+    magnitudes = np.abs(continuous_poles_and_zeros(system))
+    scale = magnitudes[magnitudes > 1e-9 * max(magnitudes.max(), 1.0)].min()
+    return 1e-6 * scale, 1e-7 * scale
+
+
 def velocity_constant(loop: control.StateSpace) -> float:
     """``K_v = lim_{s→0} s·L(s)``, evaluated far below every pole, 1/s: 0 for a type-0 loop, ``inf`` above type 1."""
-    magnitudes = np.abs(continuous_poles_and_zeros(loop))
-    scale = magnitudes[magnitudes > 1e-9 * max(magnitudes.max(), 1.0)].min()
-    low, lower = 1e-6 * scale, 1e-7 * scale
+    low, lower = _far_below(loop)
     value, smaller = (float(abs(1j * w * evaluate(loop, w)[0])) for w in (low, lower))
     if smaller > 5 * value:
         return math.inf
@@ -231,9 +236,7 @@ def static_stiffness(compliance: control.StateSpace) -> float:
     or is identically zero (a plant without a load-force input)."""
     if not np.any(compliance.B) and not np.any(compliance.D):
         return math.inf
-    magnitudes = np.abs(continuous_poles_and_zeros(compliance))
-    scale = magnitudes[magnitudes > 1e-9 * max(magnitudes.max(), 1.0)].min()
-    low, lower = (abs(evaluate(compliance, w)[0]) for w in (1e-6 * scale, 1e-7 * scale))
+    low, lower = (abs(evaluate(compliance, w)[0]) for w in _far_below(compliance))
     gain = static_gain(compliance)
     if lower < low / 5 or gain == 0:
         return math.inf
