@@ -35,9 +35,14 @@ def response(a, b, c, d, omega) -> tuple:
     return real[0, 0], imag[0, 0]
 
 
-def _balanced(a, b, c, d, at: ca.Function):
-    """Similarity-scale (A, B, C, D) by the balancing of A evaluated at the reference parameters."""
-    _, (scaling, _) = matrix_balance(np.asarray(at(), dtype=float), permute=False, separate=True)
+def _balancing(a_numeric: np.ndarray) -> np.ndarray:
+    """The diagonal similarity scaling that balances ``a_numeric`` (no permutation)."""
+    _, (scaling, _) = matrix_balance(np.asarray(a_numeric, dtype=float), permute=False, separate=True)
+    return scaling
+
+
+def _balanced(a, b, c, d, scaling: np.ndarray):
+    """Similarity-scale (A, B, C, D) (numeric or symbolic) by ``scaling``: ``S⁻¹AS, S⁻¹B, CS, D``."""
     left, right = ca.DM(np.diag(1.0 / scaling)), ca.DM(np.diag(scaling))
     return left @ a @ right, left @ b, c @ right, d
 
@@ -86,10 +91,8 @@ def _modal_response(plant: control.StateSpace, output: str, input: str, omega):
     modes = _modes(plant, output, input)
     if modes is None:
         channel = _channel(plant, output, input)
-        a, b, c = (np.asarray(m, dtype=float) for m in (channel.A, channel.B, channel.C))
-        _, (scaling, _) = matrix_balance(a, permute=False, separate=True)
-        return response(ca.DM(a * scaling[None, :] / scaling[:, None]), ca.DM(b / scaling[:, None]),
-                        ca.DM(c * scaling[None, :]), ca.DM(np.asarray(channel.D, dtype=float)), omega)
+        a, b, c, d = (ca.DM(np.asarray(m, dtype=float)) for m in (channel.A, channel.B, channel.C, channel.D))
+        return response(*_balanced(a, b, c, d, _balancing(channel.A)), omega)
     real, imag = modes(omega)
     return real, imag
 
@@ -282,8 +285,8 @@ def symbolic_loop(plant: control.StateSpace, controller: Controller, p: ca.SX, r
     c_position = ca.horzcat(c[position, :], ca.SX(1, m))
     tracking_b = ca.vertcat(b_current @ dc[:, controller.signals.index("reference")],
                             bc[:, controller.signals.index("reference")])
-    at = ca.Function("at_reference", [p], [a_closed])
-    compliance = _balanced(a_closed, force_b, c_position, d_force[position], lambda: at(reference))
-    a_t, b_t, c_t, _ = _balanced(a_closed, tracking_b, c_position, 0.0, lambda: at(reference))
+    scaling = _balancing(ca.Function("at_reference", [p], [a_closed])(reference))  # once, at the reference
+    compliance = _balanced(a_closed, force_b, c_position, d_force[position], scaling)
+    a_t, b_t, c_t, _ = _balanced(a_closed, tracking_b, c_position, 0.0, scaling)
     return SymbolicLoop(plant=plant, signals=tuple(controller.signals), controller_matrices=(ac, bc, cc, dc),
                         compliance=compliance, tracking=(a_t, b_t), tracking_output=c_t)
