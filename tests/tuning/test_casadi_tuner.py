@@ -40,9 +40,10 @@ def test_appendix1_p_gain_equals_the_analytic_value(p_design):
     servo = appendix1()
     characteristics = servo.characteristics(servo.operating_point(position=0.5))
     kv = 2 * characteristics.delta_h * characteristics.omega_h * 10 ** (-6 / 20)
-    analytic = kv * 0.002 / (characteristics.K_qi * 10.0)
-    assert p_design.values["pid.kp"] / 10.0 == pytest.approx(analytic, rel=0.01)
-    assert p_design.values["pid.kp"] / 10.0 == pytest.approx(0.0463, rel=0.01)
+    area, transducer = servo.actuator.piston_area, servo.transducer_gain
+    analytic = kv * area / (characteristics.K_qi * transducer)
+    assert p_design.values["pid.kp"] / transducer == pytest.approx(analytic, rel=0.01)
+    assert p_design.values["pid.kp"] / transducer == pytest.approx(0.0463, rel=0.01)  # the value
     assert p_design.success and p_design.iterations > 0 and p_design.wall_time_s > 0
 
 
