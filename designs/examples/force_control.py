@@ -24,6 +24,7 @@ import control
 import numpy as np
 from scipy.optimize import brentq
 
+from workbench.analysis.simulation import integrate_ode
 from workbench.plants import smooth
 from workbench.plants.actuators import SymmetricCylinder
 from workbench.plants.base import OperatingPoint
@@ -65,15 +66,8 @@ def step_response(valve: FlapperNozzleValve, current: float = STEP_CURRENT, dura
     x = ca.SX.sym("x", len(scale))
     ode = valve.function(x * scale, step_input)[0] / scale
     time = np.linspace(0.0, duration, samples)
-    states = trajectory(x, ode, start.state / scale, time) * scale[:, None]
+    states = integrate_ode(x, ode, start.state / scale, time) * scale[:, None]
     return time, np.column_stack([valve.outputs(s, step_input) for s in states.T])
-
-
-def trajectory(x: ca.SX, ode: ca.SX, x0: np.ndarray, time: np.ndarray) -> np.ndarray:
-    """States (columns, scaled as ``x``) of ``ẋ = ode(x)`` from ``x0`` on ``time`` by CVODES (BDF)."""
-    flow = ca.integrator("flow", "cvodes", {"x": x, "ode": ode}, 0.0, time[1:],
-                         {"abstol": 1e-10, "reltol": 1e-9, "max_num_steps": 1_000_000})
-    return np.hstack([np.asarray(x0, dtype=float)[:, None], np.asarray(flow(x0=x0)["xf"])])
 
 
 @functools.lru_cache(maxsize=None)
@@ -89,7 +83,7 @@ def piston_step_response(valve: FlapperNozzleValve, current: float = STEP_CURREN
     x = ca.SX.sym("x", len(scale))
     ode = servo.function(x * scale, current)[0] / scale
     time = np.linspace(0.0, duration, samples)
-    return time, trajectory(x, ode, servo.rest_state(0.0) / scale, time) * scale[:, None]
+    return time, integrate_ode(x, ode, servo.rest_state(0.0) / scale, time) * scale[:, None]
 
 
 def line_pressure_response(line: TransmissionLine | None, omega: np.ndarray,
@@ -270,7 +264,7 @@ def force_loop_response(servo: FlapperNozzleForceServo, start: OperatingPoint, l
     ode = ca.vertcat(servo.function(plant_x, current)[0], target - force, rate) / scale
     time = np.linspace(0.0, duration, samples)
     x0 = np.concatenate([start.state, [0.0, held]]) / scale
-    states = trajectory(x, ode, x0, time) * scale[:, None]
+    states = integrate_ode(x, ode, x0, time) * scale[:, None]
     signals = ca.Function("signals", [x], [ca.vertcat(servo.function(plant_x, current)[1], current, target)])
     return time, np.asarray(signals(states / scale[:, None]))
 

@@ -29,7 +29,7 @@ import numpy as np
 
 from workbench.analysis import analyse_plant_loop
 from workbench.analysis.references import Constant, Sine, TrapezoidalProfile
-from workbench.analysis.simulation import TimeResponse, simulate
+from workbench.analysis.simulation import TimeResponse, integrate_ode, simulate
 from workbench.analysis.tracking import SmoothedTrapezoidalProfile, simulate_tracking, tracking_metrics
 from workbench.controllers import PID, ServoController
 from workbench.controllers.sliding_mode import BacksteppingSlidingMode
@@ -174,10 +174,7 @@ def open_loop_response(servo: ValveControlledServo, voltage: float = STEP_VOLTAG
     x = ca.SX.sym("x", len(servo.state_names))
     rate = servo.function(x * scale, ca.vertcat(voltage, 0.0))[0] / scale
     times = np.linspace(0.0, duration, samples)
-    integrator = ca.integrator("open_loop", "cvodes", {"x": x, "ode": rate}, 0.0, times[1:],
-                               {"abstol": 1e-10, "reltol": 1e-8})
-    states = np.hstack([(start.state / scale)[:, None], np.asarray(integrator(x0=start.state / scale)["xf"])])
-    return times, states * scale[:, None]
+    return times, integrate_ode(x, rate, start.state / scale, times, rtol=1e-8) * scale[:, None]
 
 
 def open_loop_step(servo: ValveControlledServo, voltage: float = STEP_VOLTAGE, duration: float = STEP_DURATION,

@@ -220,6 +220,15 @@ def _integrate_continuous(dae, reference, load_force, duration, start, options, 
     return np.array(states), grid
 
 
+def integrate_ode(x: ca.SX, ode: ca.SX, x0: np.ndarray, times: np.ndarray, rtol: float = 1e-9,
+                  atol: float = 1e-10) -> np.ndarray:
+    """States (columns, in the variables ``x``) of ``ẋ = ode(x)`` from ``x0`` at ``times`` (from 0) by CVODES: the
+    open-loop runs of the examples, with the inputs held inside ``ode``."""
+    flow = ca.integrator("flow", "cvodes", {"x": x, "ode": ode}, 0.0, np.asarray(times)[1:],
+                         {**cvodes_options(rtol, atol), "max_num_steps": 1_000_000})
+    return np.hstack([np.asarray(x0, dtype=float)[:, None], np.asarray(flow(x0=x0)["xf"])])
+
+
 def cvodes_options(rtol: float, atol: float) -> dict:
     """CVODES settings of the closed-loop simulators (``atol`` on the scaled states)."""
     return {"abstol": atol, "reltol": rtol, "max_num_steps": 100000}
