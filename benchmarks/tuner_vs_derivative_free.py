@@ -77,8 +77,7 @@ def baseline(problem: TuningProblem):
 
     def cost(z):
         controller = design(z)
-        total, penalty = 0.0, 0.0
-        gains = []
+        penalty, terms = 0.0, []
         for plant in plants:
             loop = connect(plant, controller)
             gm, pm, *_ = control.stability_margins(loop.open_loop)
@@ -87,12 +86,9 @@ def baseline(problem: TuningProblem):
                         + max(0.0, backed_off["phase_margin"] / max(pm, 1e-6) - 1.0) ** 2)
             if not np.all(loop.system.poles().real < 0):
                 penalty += 10.0
-            if problem.objective.kind == "loop_gain":
-                gains.append(velocity_constant(loop.broken_at("position_feedback")))
-            else:
-                step = control.forced_response(loop.channel("position", "reference"), T=times, U=np.ones_like(times))
-                total += float(np.sum((1.0 - step.outputs) ** 2) * times[1])
-        objective = -min(gains) if gains else total
+            terms.append(scenario_objective(problem, loop, times))
+        objective = combined(problem, terms)
+        objective = -objective if problem.objective.kind == "loop_gain" else objective
         return objective + 1e3 * penalty * (abs(objective) + 1.0)
 
     start = np.log([p.value for p in tunable])
@@ -101,18 +97,24 @@ def baseline(problem: TuningProblem):
     return controller, result.nfev
 
 
+def scenario_objective(problem: TuningProblem, loop, times: np.ndarray) -> float:
+    """One scenario's term: K_v of the position loop, or the unit-step ISE simulated on ``times``."""
+    if problem.objective.kind == "loop_gain":
+        return velocity_constant(loop.broken_at("position_feedback"))
+    step = control.forced_response(loop.channel("position", "reference"), T=times, U=np.ones_like(times))
+    return float(np.sum((1.0 - step.outputs) ** 2) * times[1])
+
+
+def combined(problem: TuningProblem, terms: list[float]) -> float:
+    """The worst K_v over the scenarios, or the summed ISE."""
+    return min(terms) if problem.objective.kind == "loop_gain" else sum(terms)
+
+
 def objective_of(problem: TuningProblem, controller) -> float:
-    """The objective measured identically for both designs (K_v worst case, or summed ISE)."""
+    """The objective measured identically for both designs (K_v worst case, or summed ISE on 6001 samples)."""
     times = np.linspace(0.0, problem.objective.horizon, 6001)
-    values = []
-    for scenario in problem.scenarios:
-        loop = connect(scenario.linear_plant(), controller)
-        if problem.objective.kind == "loop_gain":
-            values.append(velocity_constant(loop.broken_at("position_feedback")))
-        else:
-            step = control.forced_response(loop.channel("position", "reference"), T=times, U=np.ones_like(times))
-            values.append(float(np.sum((1.0 - step.outputs) ** 2) * times[1]))
-    return min(values) if problem.objective.kind == "loop_gain" else sum(values)
+    return combined(problem, [scenario_objective(problem, connect(scenario.linear_plant(), controller), times)
+                              for scenario in problem.scenarios])
 
 
 def timed(function, repeats: int):

@@ -99,7 +99,8 @@ class NMPCStep:
     iterations : int
         SQP or interior-point iterations.
     solve_time : float
-        Wall time of the NLP solve, s.
+        Wall time of the NLP solve, s (Python overhead of the solver call included; the linear MPC's
+        ``MPCStep.solve_time`` is OSQP's own solve time).
     """
 
     current: float

@@ -13,7 +13,6 @@ from dataclasses import dataclass
 from typing import ClassVar
 
 import casadi as ca
-import control
 import numpy as np
 
 from workbench.analysis.frequency import frequency_grid, gain_crossovers, peak, phase_crossovers, to_continuous
@@ -32,11 +31,11 @@ def _squared(pair):
     return pair[0] ** 2 + pair[1] ** 2
 
 
-def _window(loop: control.StateSpace, evidence: Evidence, count: int = 40) -> np.ndarray:
+def _window(evidence: Evidence, count: int = 40) -> np.ndarray:
     """Log grid from a decade below the gain crossover to past the phase crossover (proxy frequencies)."""
     low = evidence.analysis.phase_margin.frequency
     high = evidence.analysis.gain_margin.frequency
-    low = low / 10 if math.isfinite(low) else frequency_grid(loop)[0] * 1e3
+    low = low / 10 if math.isfinite(low) else frequency_grid(evidence.analysis.loop.open_loop)[0] * 1e3
     high = high * 3 if math.isfinite(high) else low * 1e3
     return np.logspace(math.log10(low), math.log10(max(high, 10 * low)), count)
 
@@ -116,7 +115,7 @@ class SensitivityPeakSpec(Spec):
         return peak(evidence.analysis.loop.open_loop, lambda l: 1.0 / abs(1.0 + l))[0]
 
     def proxy(self, loop, evidence: Evidence) -> Proxy:
-        grid = _window(evidence.analysis.loop.open_loop, evidence)
+        grid = _window(evidence)
         return Proxy(inequalities=[1.0 - self.limit**2 * _squared(loop.sensitivity_denominator(grid))])
 
 
@@ -138,7 +137,7 @@ class DiskMarginSpec(Spec):
         return 1.0 / worst
 
     def proxy(self, loop, evidence: Evidence) -> Proxy:
-        real, imag = loop.open_loop_response(_window(evidence.analysis.loop.open_loop, evidence))
+        real, imag = loop.open_loop_response(_window(evidence))
         return Proxy(inequalities=[self.limit**2 * ((1 - real) ** 2 + imag**2) / 4 - ((1 + real) ** 2 + imag**2)])
 
 
