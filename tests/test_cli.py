@@ -147,16 +147,18 @@ def test_list_shows_specs_and_units(capsys):
 
 
 def test_interrupted_run_keeps_the_previous_report(tmp_path, monkeypatch):
-    """An interruption while the report is replaced leaves the previous files and no partial file."""
+    """An interruption while the report pair is swapped in leaves the previous pair and no staging folder."""
+    from workbench.report import folder
     assert main(["tune", str(APPENDIX), "-o", str(tmp_path), "--quiet"]) == 1
     before = {p.name: p.read_bytes() for p in tmp_path.iterdir()}
 
-    def interrupted(source, target):
+    def interrupted(first, second):
         raise KeyboardInterrupt
 
-    monkeypatch.setattr(os, "replace", interrupted)
+    monkeypatch.setattr(folder, "exchange", interrupted)
     assert main(["tune", str(PRESSURE_VARIANT), "-o", str(tmp_path), "--quiet"]) == 130
     assert {p.name: p.read_bytes() for p in tmp_path.iterdir()} == before
+    assert not [p for p in tmp_path.parent.iterdir() if p.name.startswith(f".{tmp_path.name}.")]
 
 
 LINES = APPENDIX.read_text(encoding="utf-8")

@@ -78,13 +78,24 @@ def _moved(old, new, tolerance: float) -> bool:
     return abs(new - old) > tolerance * max(abs(old), 1e-12)
 
 
+def _flat(block: dict, prefix: str = "") -> dict:
+    """``block`` with nested dictionaries (the margins per loop point) spread into dotted keys."""
+    flat = {}
+    for key, value in block.items():
+        if isinstance(value, dict):
+            flat.update(_flat(value, f"{prefix}{key}."))
+        else:
+            flat[f"{prefix}{key}"] = value
+    return flat
+
+
 def drift(baseline: dict, tuned: Tuned) -> list[str]:
     """Every value of ``tuned`` that differs from ``baseline`` beyond its tolerance, as readable lines."""
     old = restore_json(baseline)
     lines = [] if old.get("success") == tuned.success else [f"success: {old.get('success')} -> {tuned.success}"]
     for block, new_block in (("values", tuned.values), ("loop", tuned.loop)):
         tolerance = float(old.get("tolerances", TOLERANCES)[block])
-        old_block = old.get(block, {})
+        old_block, new_block = _flat(old.get(block, {})), _flat(new_block)
         for key in sorted(set(old_block) | set(new_block)):
             if _moved(old_block.get(key), new_block.get(key), tolerance):
                 lines.append(f"{block}.{key}: {old_block.get(key)} -> {new_block.get(key)} "

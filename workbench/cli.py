@@ -14,7 +14,12 @@ import sys
 from pathlib import Path
 
 from workbench import __version__, controllers, plants, specs
-from workbench.errors import DesignFileError, ResultsError, WorkbenchError
+from workbench.errors import (
+    DesignFileError,
+    ImplausibleResultError,
+    ResultsError,
+    WorkbenchError,
+)
 
 #: the public building blocks, in the order an engineer assembles them
 MODELS = (
@@ -48,8 +53,21 @@ def describe(model: type) -> str:
 
 
 def describe_spec(cls) -> str:
+    """The spec's kind, unit and sense, and its keys beside ``limit`` and ``hard`` (with units or choices)."""
+    from workbench.design import SPEC_FIELDS
     summary = (cls.__doc__ or "").strip().splitlines()[0]
-    return f"spec {cls.kind} [{cls.unit or '-'}, {cls.sense}]: {summary}"
+    units = SPEC_FIELDS.get(cls.kind, {})
+    choices = {"at": f"{specs.frequency.EVERY!r}, 'valve_input', 'position_feedback' or a feedback's name",
+               "channel": " or ".join(repr(c) for c in specs.frequency.CHANNELS)}
+    keys = []
+    for field in dataclasses.fields(cls):
+        if field.name in ("limit", "hard"):
+            continue
+        default = "required" if field.default is dataclasses.MISSING else f"default {field.default!r}"
+        kind = f"[{units[field.name]}]" if field.name in units else choices.get(field.name, "")
+        keys.append(f"{field.name} {kind} ({default})".replace("  ", " "))
+    listed = f"; keys: {', '.join(keys)}" if keys else ""
+    return f"spec {cls.kind} [{cls.unit or '-'}, {cls.sense}]: {summary.rstrip('.')}{listed}"
 
 
 def describe_contenders() -> list[str]:
@@ -77,6 +95,11 @@ class Terminal:
             print(f"workbench: {message}", file=sys.stderr, flush=True)
 
     @staticmethod
+    def warn(message: str) -> None:
+        """A warning about the design or its results, shown even when quiet."""
+        print(f"workbench: warning: {message}", file=sys.stderr, flush=True)
+
+    @staticmethod
     def out(text: str) -> None:
         print(text)
 
@@ -87,18 +110,51 @@ def _number(value) -> str:
 
 
 def _results_summary(results: dict) -> str:
+    """The terminal verdict: the headline of the worst scenario, every certified row (closed-loop stability
+    included), the Monte Carlo check, an infeasible tune's conflicting specs and parameters left at a bound."""
     loop = results["loop"]
     lines = [f"{results['design']['name']}: {'PASS' if results['passed'] else 'FAIL'}",
-             f"  K_v = {_number(loop['K_v'])} 1/s, gain margin = {_number(loop['gain_margin_db'])} dB, "
-             f"phase margin = {_number(loop['phase_margin_deg'])} deg, bandwidth = {_number(loop['bandwidth_rad_s'])} "
-             f"rad/s, static stiffness = {_number(loop['static_stiffness_N_per_m'])} N/m"]
+             f"  worst scenario {loop.get('scenario', '')}: K_v = {_number(loop['K_v'])} 1/s, "
+             f"gain margin = {_number(loop['gain_margin_db'])} dB at {loop.get('gain_margin_at', 'valve_input')}, "
+             f"phase margin = {_number(loop['phase_margin_deg'])} deg at {loop.get('phase_margin_at', 'valve_input')}, "
+             f"bandwidth = {_number(loop['bandwidth_rad_s'])} rad/s, "
+             f"static stiffness = {_number(loop['static_stiffness_N_per_m'])} N/m"]
     for spec in results["specs"]:
-        if spec["kind"] == "closed_loop_stable":
-            continue
+        where = f" [{spec['at']}]" if spec.get("at") else ""
+        measured = (("stable" if spec["passed"] else "UNSTABLE") if spec["kind"] == "closed_loop_stable"
+                    else f"{_number(spec['value'])} vs {_number(spec['limit'])} {spec['unit']}")
         lines.append(f"  {'ok  ' if spec['passed'] else 'FAIL'} {spec['kind']:20s} {spec['scenario']:12s} "
-                     f"{_number(spec['value'])} vs {_number(spec['limit'])} {spec['unit']} "
-                     f"({'hard' if spec['hard'] else 'soft'})")
+                     f"{measured} ({'hard' if spec['hard'] else 'soft'}){where}")
+    study = results.get("monte_carlo")
+    if study is not None:
+        if "error" in study:
+            lines.append(f"  FAIL monte_carlo: {study['error']}")
+        else:
+            lines.append(f"  {'ok  ' if study['meets_requirement'] else 'FAIL'} monte_carlo          "
+                         f"{study['passed']}/{study['draws']} draws pass ({_percent(study['pass_rate'])}, "
+                         f"95 % interval {_percent(study['confidence_interval'][0])}–"
+                         f"{_percent(study['confidence_interval'][1])}) vs {_percent(study['required_pass_rate'])} "
+                         "required")
+            worst = study["worst_draw"]
+            if worst is not None and not worst["passed"]:
+                drawn = ", ".join(f"{name} = {_number(value)}" for name, value in worst["parameters"].items())
+                lines.append(f"       worst draw {worst['index']} ({drawn}) fails {', '.join(worst['failed'])}")
+            if study.get("robust"):
+                lines.append(f"       robust tuning: pass rate {_percent(study['robust']['before_pass_rate'])} before, "
+                             f"{_percent(study['pass_rate'])} after; {study['robust']['message']}")
+    tuning = results.get("tuning")
+    if tuning is not None and not tuning["success"]:
+        message = tuning["message"]
+        lines.append(f"  {message}" if message.startswith("infeasible") else f"  infeasible: {message}")
+        if tuning["conflicting"]:
+            lines.append(f"  conflicting specs: {', '.join(tuning['conflicting'])}")
+    if tuning is not None and tuning.get("at_bounds"):
+        lines.append(f"  note: tuned parameter(s) ended at a bound: {', '.join(tuning['at_bounds'])}")
     return "\n".join(lines)
+
+
+def _percent(value) -> str:
+    return value if isinstance(value, str) else f"{100 * value:.1f} %"
 
 
 def _write_design_report(results: dict, directory: Path, terminal: Terminal) -> None:
@@ -109,13 +165,31 @@ def _write_design_report(results: dict, directory: Path, terminal: Terminal) -> 
 
 
 def command_run(arguments, terminal: Terminal, tune: bool) -> int:
+    """``tune`` / ``analyse``: the report folder is checked before the run; a passing run whose numbers include a
+    NaN or an impossible infinity is refused (:mod:`workbench.plausibility`), a failing one lists them as warnings
+    beside the design's own (:mod:`workbench.plants.sanity`) in the results, the report and on stderr."""
     from workbench.design import load_design
-    from workbench.serialization import finite_json
+    from workbench.plausibility import implausible_numbers
+    from workbench.report.folder import check_output_folder
     from workbench.run import run_design
+    from workbench.serialization import finite_json
     design = load_design(arguments.design)
-    results = finite_json(run_design(design, tune=tune, progress=terminal.progress))
     directory = Path(arguments.output) if arguments.output else Path("reports") / design.name
+    check_output_folder(directory)
+    if tune and not any(p.tunable for p in design.controller.parameters):
+        raise DesignFileError(f"{design.source}: no controller parameter has bounds, so there is nothing to tune; "
+                              "give a gain as { value = ..., bounds = [low, high] } or run `workbench analyse`")
+    results = finite_json(run_design(design, tune=tune, progress=terminal.progress))
+    implausible = implausible_numbers(results)
+    if implausible and results["passed"]:
+        raise ImplausibleResultError(f"{design.source}: the run would pass on {implausible[0]}"
+                                     f"{f' (and {len(implausible) - 1} more)' if len(implausible) > 1 else ''}; "
+                                     "no verdict rests on such a number, so nothing is certified: check the "
+                                     "magnitudes of the plant")
+    results["warnings"] = [*design.warnings, *(f"{line} (the analysis broke down here)" for line in implausible)]
     _write_design_report(results, directory, terminal)
+    for warning in results["warnings"]:
+        terminal.warn(warning)
     terminal.out(json.dumps(results, indent=1, ensure_ascii=False) if arguments.json else _results_summary(results))
     return 0 if results["passed"] else 1
 
@@ -298,7 +372,7 @@ def main(argv: list[str] | None = None) -> int:
     except KeyboardInterrupt:
         print("workbench: interrupted", file=sys.stderr)
         return 130
-    except Exception as error:  # a bug: one line, no traceback (WORKBENCH_DEBUG is not consulted on purpose)
+    except Exception as error:  # noqa: BLE001 -- a bug: one line, no traceback (WORKBENCH_DEBUG is not consulted)
         print(f"workbench: internal error: {type(error).__name__}: {error}", file=sys.stderr)
         return 3
 

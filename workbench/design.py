@@ -19,8 +19,14 @@ from dataclasses import dataclass
 from pathlib import Path
 
 from workbench import controllers, plants, specs
-from workbench.errors import DesignFileError, WorkbenchError
-from workbench.sizing import PositionServoRequirements, PositionServoSizing, size_position_servo
+from workbench.analysis.closed_loop import loop_points
+from workbench.errors import DesignFileError, WorkbenchError, shown
+from workbench.plants.sanity import check_servo
+from workbench.sizing import (
+    PositionServoRequirements,
+    PositionServoSizing,
+    size_position_servo,
+)
 from workbench.tuning.problem import Objective, Scenario, TuningProblem
 from workbench.units import UnitError, to_si
 
@@ -69,10 +75,35 @@ FEEDBACKS = {"velocity": controllers.VelocityFeedback, "acceleration": controlle
              "pressure": controllers.PressureFeedback}
 #: extra (non-limit) fields of the specs that have them, with units
 SPEC_FIELDS = {"dynamic_compliance": {"band": "rad/s"}, "damping": {"frequency_limit": "rad/s"},
-               "velocity_error": {"velocity": "m/s"}, "overshoot": {"horizon": "s"}}
+               "velocity_error": {"velocity": "m/s"}, "overshoot": {"horizon": "s"},
+               "static_stiffness": {"omega_min": "rad/s", "omega_max": "rad/s"}}
+#: spec fields given as text: the loop-breaking point of a margin, the channel of a bandwidth
+TEXT_FIELDS = {"at", "channel"}
 #: spec fields given as [low, high]
 PAIR_FIELDS = {"band"}
 MISSING = object()
+
+#: upper limits of the sizes and counts a design file sets; a breach is a DesignFileError stating the range
+MAX_FILE_BYTES = 1_000_000    # the shipped designs have about 5 kB
+MAX_NESTING = 10              # the schema nests 5 levels (controller.feedbacks[0].gain.bounds)
+MAX_NAME = 100                # characters of design.name, which names the report folder
+MAX_TEXT = 10_000             # characters of any other string
+MAX_TABLES = 20               # entries of an array of tables without a limit of its own (feedbacks, feedforward)
+MAX_SPECS = 50
+MAX_PUBLISHED = 200
+MAX_POSITIONS = 20            # operating positions; every one is a scenario of the tuner's NLP
+MAX_MULTISTART = 50           # extra tuner starts, each up to max_retries + 1 NLP solves
+MAX_RETRIES = 20
+MAX_SEED = 2**32 - 1          # numpy's legacy seed range
+MAX_DURATION = 600.0          # s of a simulated scenario step or comparison case
+MAX_SAMPLES = 100_000         # samples of one sampled simulation (duration / sample time)
+MAX_CONTENDERS = 8
+MAX_MODEL_ERRORS = 16
+MAX_HORIZON = 200             # MPC prediction steps
+MAX_SUBSTEPS = 50             # nonlinear MPC integration steps per sample
+MAX_MPC_STEPS = 20_000        # MPC solves in one comparison case (duration / sample time)
+#: comparison cases of continuous controllers are reported on a 1 ms grid (workbench.analysis.comparison)
+COMPARISON_GRID = 1e-3
 
 
 @dataclass(frozen=True)
@@ -103,13 +134,26 @@ class TunerSettings:
 
 @dataclass(frozen=True)
 class MonteCarloSettings:
-    """Random plant draws for the robustness check of the final design (uniform ranges, SI)."""
+    """Random plant draws for the robustness check of the final design (uniform ranges, SI).
+
+    ``required_pass_rate`` of the ``draws`` must pass every hard spec for the design to pass. With
+    ``robust`` the tuner also designs against ``training_draws`` other draws (the sampled worst case,
+    see :func:`workbench.run.robust_tune`), and the check runs on the fresh ``draws``.
+    """
 
     draws: int = 50
     seed: int = 0
     bulk_modulus: tuple[float, float] | None = None
     mass: tuple[float, float] | None = None
     centre_leakage: tuple[float, float] | None = None
+    required_pass_rate: float = 1.0
+    robust: bool = False
+    training_draws: int = 20
+
+    PARAMETERS = ("bulk_modulus", "mass", "centre_leakage")
+    #: the largest counts a design file may ask for (a draw costs ~70 ms per position)
+    MAX_DRAWS = 100_000
+    MAX_TRAINING_DRAWS = 1_000
 
 
 #: [[comparison.controllers]] kinds: their scalar keys with units (pairs and integers are read apart)
@@ -172,6 +216,7 @@ class Design:
     monte_carlo: MonteCarloSettings | None = None
     published: tuple[PublishedValue, ...] = ()
     comparison: ComparisonSettings | None = None
+    warnings: tuple[str, ...] = ()
 
     def scenarios(self) -> tuple[Scenario, ...]:
         """One scenario per operating position (raises DesignFileError for an impossible operating point)."""
@@ -230,26 +275,28 @@ class _Table:
         except UnitError as error:
             raise self.error(name, f"{error} (expected {unit or 'a dimensionless number'})") from error
 
-    def text(self, name: str, choices=None, default=MISSING) -> str:
+    def text(self, name: str, choices=None, default=MISSING, maximum: int = MAX_TEXT) -> str:
         value = self.raw(name, default)
         if value is default and default is not MISSING:
             return value
         if not isinstance(value, str):
-            raise self.error(name, f"must be a string, got {type(value).__name__} {value!r}")
+            raise self.error(name, f"must be a string, got {type(value).__name__} {shown(value)}")
         if choices is not None and value not in choices:
-            raise self.error(name, f"{value!r} is not one of {sorted(choices)}")
+            raise self.error(name, f"{shown(value)} is not one of {sorted(choices)}")
+        if len(value) > maximum:
+            raise self.error(name, f"is {len(value)} characters long; at most {maximum}")
         return value
 
     def flag(self, name: str, default: bool) -> bool:
         value = self.raw(name, default)
         if not isinstance(value, bool):
-            raise self.error(name, f"must be true or false, got {value!r}")
+            raise self.error(name, f"must be true or false, got {shown(value)}")
         return value
 
-    def integer(self, name: str, default: int, minimum: int = 0) -> int:
+    def integer(self, name: str, default: int, minimum: int = 0, maximum: int = MAX_SEED) -> int:
         value = self.raw(name, default)
-        if isinstance(value, bool) or not isinstance(value, int) or value < minimum:
-            raise self.error(name, f"must be an integer >= {minimum}, got {value!r}")
+        if isinstance(value, bool) or not isinstance(value, int) or not minimum <= value <= maximum:
+            raise self.error(name, f"must be an integer in [{minimum}, {maximum}], got {shown(value)}")
         return value
 
     def pair(self, name: str, unit: str, default=MISSING):
@@ -257,29 +304,31 @@ class _Table:
         if value is default and default is not MISSING:
             return value
         if not isinstance(value, list) or len(value) != 2:
-            raise self.error(name, f"must be a [low, high] pair, got {value!r}")
+            raise self.error(name, f"must be a [low, high] pair, got {shown(value)}")
         try:
             return to_si(value[0], unit), to_si(value[1], unit)
         except UnitError as error:
             raise self.error(name, f"{error} (expected {unit})") from error
 
-    def table(self, name: str, default=MISSING) -> "_Table | None":
+    def table(self, name: str, default=MISSING) -> _Table | None:
         if name not in self.data and default is None:
             self.used.add(name)
             return None
         return _Table(self.raw(name, default), self.key(name), self.source)
 
-    def tables(self, name: str) -> list["_Table"]:
+    def tables(self, name: str, maximum: int = MAX_TABLES) -> list[_Table]:
         value = self.raw(name, [])
         if not isinstance(value, list):
             raise self.error(name, f"must be an array of tables ([[{self.key(name)}]]), got {type(value).__name__}")
+        if len(value) > maximum:
+            raise self.error(name, f"has {len(value)} entries; at most {maximum}")
         return [_Table(item, f"{self.key(name)}[{k}]", self.source) for k, item in enumerate(value)]
 
     def done(self) -> None:
         unknown = sorted(set(self.data) - self.used)
         if unknown:
             valid = sorted(self.used)
-            raise DesignFileError(f"{self.source}: unknown key {self.key(unknown[0])!r}; valid keys here: {valid}")
+            raise DesignFileError(f"{self.source}: unknown key {shown(self.key(unknown[0]))}; valid keys here: {valid}")
 
 
 def _build(cls, table: _Table, skip=(), **fixed):
@@ -394,6 +443,10 @@ def _spec(table: _Table) -> specs.Spec:
     units = {"limit": cls.unit, **SPEC_FIELDS.get(cls.kind, {})}
     values = {"hard": table.flag("hard", True)}
     for field in dataclasses.fields(cls):
+        if field.name in TEXT_FIELDS:
+            choices = specs.frequency.CHANNELS if field.name == "channel" else None
+            values[field.name] = table.text(field.name, choices, field.default)
+            continue
         if field.name not in units:
             continue
         required = field.default is dataclasses.MISSING and field.default_factory is dataclasses.MISSING
@@ -403,6 +456,16 @@ def _spec(table: _Table) -> specs.Spec:
             values[field.name] = value
     table.done()
     return _construct(cls, table, values)
+
+
+def _check_loop_points(spec_list, controller, source: str) -> None:
+    """Every margin spec's ``at`` names a loop-breaking point of the controller (or ``every``)."""
+    points = [name for name, _ in loop_points(controller)]
+    for k, spec in enumerate(spec_list):
+        at = getattr(spec, "at", specs.frequency.EVERY)
+        if at != specs.frequency.EVERY and at not in points:
+            raise DesignFileError(f"{source}: specs[{k}].at: {at!r} is not a loop-breaking point of this controller; "
+                                  f"valid: {[specs.frequency.EVERY, *points]}")
 
 
 def _published(table: _Table) -> PublishedValue:
@@ -419,7 +482,7 @@ def parse_design(data: dict, source: str = "<design>", sha256: str = "") -> Desi
     """Build a :class:`Design` from a parsed TOML document; ``source`` names it in errors."""
     root = _Table(data, "", source)
     header = root.table("design")
-    name = header.text("name")
+    name = header.text("name", maximum=MAX_NAME)
     if not name.replace("_", "").replace("-", "").isalnum():
         raise header.error("name", f"{name!r} must contain only letters, digits, '_' and '-' (it names the report folder)")
     title = header.text("title", default=name)
@@ -433,13 +496,14 @@ def parse_design(data: dict, source: str = "<design>", sha256: str = "") -> Desi
     else:
         servo = _plant(root.table("plant"))
     controller = _controller(root.table("controller"))
-    spec_list = tuple(_spec(t) for t in root.tables("specs"))
+    spec_list = tuple(_spec(t) for t in root.tables("specs", MAX_SPECS))
+    _check_loop_points(spec_list, controller, source)
     scenario = root.table("scenarios", {})
     low, high = servo.actuator.position_range
     middle = (low + high) / 2 if math.isfinite(high - low) else 0.0
     raw_positions = scenario.raw("positions", [middle])
-    if not isinstance(raw_positions, list) or not raw_positions:
-        raise scenario.error("positions", f"must be a non-empty list of positions, got {raw_positions!r}")
+    if not isinstance(raw_positions, list) or not 1 <= len(raw_positions) <= MAX_POSITIONS:
+        raise scenario.error("positions", f"must be a list of 1 to {MAX_POSITIONS} positions, got {shown(raw_positions)}")
     positions = []
     for k, value in enumerate(raw_positions):
         try:
@@ -449,29 +513,74 @@ def parse_design(data: dict, source: str = "<design>", sha256: str = "") -> Desi
     design_values = {"load_force": scenario.number("load_force", "N", 0.0),
                      "step": scenario.number("step", servo.actuator.position_unit, 1e-3),
                      "duration": scenario.number("duration", "s", 1.0)}
+    _check_scenario(scenario, servo, controller, positions, **design_values)
     scenario.done()
     tuner = _tuner(root.table("tuner", {}))
     monte_carlo_table = root.table("monte_carlo", None)
     monte_carlo = None if monte_carlo_table is None else _monte_carlo(monte_carlo_table)
-    published = tuple(_published(t) for t in root.tables("published"))
+    published = tuple(_published(t) for t in root.tables("published", MAX_PUBLISHED))
     comparison_table = root.table("comparison", None)
-    comparison = None if comparison_table is None else _comparison(comparison_table)
+    comparison = None if comparison_table is None else _comparison(comparison_table, servo, controller, positions[0])
     root.done()
-    design = Design(name=name, title=title, description=description, source=source, sha256=sha256, servo=servo,
-                    sizing=sizing, controller=controller, specs=spec_list, positions=tuple(positions),
-                    tuner=tuner, monte_carlo=monte_carlo, published=published, comparison=comparison,
-                    **design_values)
-    if tuner.enabled and not any(p.tunable for p in controller.parameters):
-        raise DesignFileError(f"{source}: tuner.enabled is true but no controller parameter has bounds; "
-                              "give bounds = [low, high] or set tuner.enabled = false")
-    return design
+    warnings = _physical_sanity(servo, tuple(positions), design_values["load_force"], source,
+                                "requirements" if sizing is not None else "plant")
+    return Design(name=name, title=title, description=description, source=source, sha256=sha256, servo=servo,
+                  sizing=sizing, controller=controller, specs=spec_list, positions=tuple(positions),
+                  tuner=tuner, monte_carlo=monte_carlo, published=published, comparison=comparison,
+                  warnings=warnings, **design_values)
+
+
+#: the [requirements] key of each servo parameter the sanity checks judge (a [plant] key is "plant." + the path)
+REQUIREMENT_KEYS = {"fluid.bulk_modulus": "requirements.bulk_modulus",
+                    "supply_pressure": "requirements.supply_pressure",
+                    "valve.dynamics.bandwidth": "requirements.valve_dynamics.bandwidth",
+                    "valve.dynamics.natural_frequency": "requirements.valve_dynamics.natural_frequency"}
+
+
+def _physical_sanity(servo, positions: tuple[float, ...], load_force: float, source: str,
+                     section: str) -> tuple[str, ...]:
+    """The warnings of :func:`workbench.plants.sanity.check_servo`; raises DesignFileError for the first refusal."""
+    lines = []
+    for finding in check_servo(servo, positions, load_force):
+        if finding.subject == "position":
+            key = f"scenarios.positions[{finding.position}]"
+        elif finding.position is not None:
+            key = f"{section}: {finding.subject} at scenarios.positions[{finding.position}]"
+        else:
+            key = REQUIREMENT_KEYS[finding.subject] if section == "requirements" else f"plant.{finding.subject}"
+        if finding.refused:
+            raise DesignFileError(f"{source}: {key} {finding.message}")
+        lines.append(f"{key} {finding.message}")
+    return tuple(lines)
+
+
+def _check_scenario(table: _Table, servo, controller, positions: list[float], load_force: float, step: float,
+                    duration: float) -> None:
+    """The test step stays inside the stroke and is not zero; the simulation is at most :data:`MAX_DURATION`
+    long and, for a sampled controller, at most :data:`MAX_SAMPLES` samples."""
+    unit = servo.actuator.position_unit
+    low, high = servo.actuator.position_range
+    for k, position in enumerate(positions):
+        if not low <= position <= high:
+            raise table.error(f"positions[{k}]", f"{position:g} {unit} is outside the range [{low:g}, {high:g}] {unit}")
+    if step == 0:
+        raise table.error("step", f"must not be 0 {unit}: the certificate's nonlinear test step needs a size")
+    for k, position in enumerate(positions):
+        if not low <= position + step <= high:
+            raise table.error("step", f"{step:g} {unit} from positions[{k}] = {position:g} {unit} leaves the range "
+                                      f"[{low:g}, {high:g}] {unit}")
+    if not 0 < duration <= MAX_DURATION:
+        raise table.error("duration", f"must be in (0, {MAX_DURATION:g}] s, got {duration:g} s")
+    if controller.sampled and duration / controller.sample_time > MAX_SAMPLES:
+        raise table.error("duration", f"{duration:g} s is {duration / controller.sample_time:.3g} samples of "
+                                      f"controller.sample_time = {controller.sample_time:g} s; at most {MAX_SAMPLES}")
 
 
 def _tuner(table: _Table) -> TunerSettings:
     values = {"enabled": table.flag("enabled", True),
               "objective": table.text("objective", Objective.KINDS, "loop_gain"),
-              "multistart": table.integer("multistart", 0), "seed": table.integer("seed", 0),
-              "max_retries": table.integer("max_retries", 4)}
+              "multistart": table.integer("multistart", 0, maximum=MAX_MULTISTART), "seed": table.integer("seed", 0),
+              "max_retries": table.integer("max_retries", 4, maximum=MAX_RETRIES)}
     table.done()
     return TunerSettings(**values)
 
@@ -496,52 +605,128 @@ def _contender(table: _Table) -> ContenderSettings:
         values["bulk_modulus_range"] = table.pair("bulk_modulus_range", "Pa")
         values["leakage_range"] = table.pair("leakage_range", "", (0.5, 2.0))
     if kind.endswith("_mpc"):
-        values["horizon"] = table.integer("horizon", 20, minimum=1)
+        values["horizon"] = table.integer("horizon", 20, minimum=1, maximum=MAX_HORIZON)
         values["pressure_limits"] = table.pair("pressure_limits", "Pa", None)
         values["position_limits"] = table.pair("position_limits", "m", None)
         values["preview"] = table.flag("preview", False)
     if kind == "nonlinear_mpc":
-        values["substeps"] = table.integer("substeps", 4, minimum=1)
+        values["substeps"] = table.integer("substeps", 4, minimum=1, maximum=MAX_SUBSTEPS)
     if not kind.endswith("_mpc"):
         values["switching"] = table.text("switching", ("tanh", "saturation"), "tanh")
     table.done()
     return ContenderSettings(kind, name, {key: value for key, value in values.items() if value is not None})
 
 
-def _comparison(table: _Table) -> ComparisonSettings:
+def _comparison(table: _Table, servo, controller, position: float) -> ComparisonSettings:
+    """``[comparison]``, its cases checked against the servo's stroke at ``position`` (the first scenario's) and
+    against the sample times of the controllers that run them (:func:`_check_timing`)."""
     settings = ComparisonSettings(
         sine=_case(table.table("sine", None), (("amplitude", "m"), ("frequency", "Hz"), ("duration", "s"))),
         trapezoid=_case(table.table("trapezoid", None), (("distance", "m"), ("max_velocity", "m/s"),
                                                          ("max_acceleration", "m/s^2"), ("smoothing", "s"),
                                                          ("duration", "s"))),
         load_step=_case(table.table("load_step", None), (("force", "N"), ("time", "s"), ("duration", "s"))),
-        controllers=tuple(_contender(t) for t in table.tables("controllers")))
+        controllers=tuple(_contender(t) for t in table.tables("controllers", MAX_CONTENDERS)))
     errors = table.raw("model_errors", [])
-    if not isinstance(errors, list) or not all(
+    low, high = MODEL_ERROR_RANGE
+    if not isinstance(errors, list) or len(errors) > MAX_MODEL_ERRORS or not all(
             isinstance(e, list) and len(e) == 2 and all(isinstance(v, (int, float)) and not isinstance(v, bool)
-                                                        and v > 0 for v in e) for e in errors):
-        raise table.error("model_errors", f"must be a list of [bulk modulus factor, leakage factor] pairs > 0, "
-                                          f"got {errors!r}")
+                                                        and low <= v <= high for v in e) for e in errors):
+        raise table.error("model_errors", f"must be a list of at most {MAX_MODEL_ERRORS} [bulk modulus factor, "
+                                          f"leakage factor] pairs, each factor in [{low:g}, {high:g}], "
+                                          f"got {shown(errors)}")
     settings = dataclasses.replace(settings, model_errors=tuple((float(b), float(l)) for b, l in errors))
     table.done()
     if (settings.sine, settings.trapezoid, settings.load_step) == (None, None, None):
         raise table.error("sine", "give at least one case: [comparison.sine], .trapezoid or .load_step")
     names = [c.name for c in settings.controllers]
     if len(set(names)) != len(names):
-        raise table.error("controllers", f"names must be distinct, got {names}")
+        raise table.error("controllers", f"names must be distinct, got {shown(names)}")
+    _check_motion(table, settings, servo, position)
+    _check_timing(table, settings, controller)
     return settings
+
+
+#: factors a comparison's plant may be off the controllers' model by (beyond a factor 10 it is another plant)
+MODEL_ERROR_RANGE = (0.1, 10.0)
+
+
+def _check_motion(table: _Table, settings: ComparisonSettings, servo, position: float) -> None:
+    """The sine and the trapezoid stay inside the stroke from ``position``; the load step comes before the end."""
+    low, high = servo.actuator.position_range
+    travels = {"sine.amplitude": (settings.sine, (-1, 1)), "trapezoid.distance": (settings.trapezoid, (1,))}
+    for key, (case, signs) in travels.items():
+        if case is not None and not all(low <= position + sign * case[0] <= high for sign in signs):
+            raise table.error(key, f"{case[0]:g} m from x = {position:g} m leaves the stroke [{low:g}, {high:g}] m")
+    if settings.load_step is not None and not settings.load_step[1] < settings.load_step[2]:
+        raise table.error("load_step.time", f"{settings.load_step[1]:g} s must come before the case's duration "
+                                            f"{settings.load_step[2]:g} s")
+
+
+def _check_timing(table: _Table, settings: ComparisonSettings, controller) -> None:
+    """Every case lasts at most :data:`MAX_DURATION`, :data:`MAX_MPC_STEPS` samples of each MPC and
+    :data:`MAX_SAMPLES` of a sampled design controller, and at least one sample of each; the sine lies below the
+    Nyquist frequency of every sampled controller and of the 1 ms grid continuous runs are reported on. (Bounds
+    the work of a comparison: each MPC sample is one QP or NLP solve.)"""
+    periods = {"the 1 ms report grid": (COMPARISON_GRID, MAX_SAMPLES)}
+    if controller.sampled:
+        periods["controller.sample_time"] = (controller.sample_time, MAX_SAMPLES)
+    for k, contender in enumerate(settings.controllers):
+        period = contender.values.get("sample_time", 2e-3 if contender.kind == "linear_mpc" else 5e-3)
+        if contender.kind.endswith("_mpc") and period > 0:  # the controller itself refuses a period <= 0
+            periods[f"controllers[{k}].sample_time"] = (period, MAX_MPC_STEPS)
+    cases = {"sine": settings.sine, "trapezoid": settings.trapezoid, "load_step": settings.load_step}
+    for name, case in cases.items():
+        if case is None:
+            continue
+        duration = case[-1]
+        if duration > MAX_DURATION:
+            raise table.error(f"{name}.duration", f"must be at most {MAX_DURATION:g} s, got {duration:g} s")
+        for label, (period, most) in periods.items():
+            if not period <= duration <= most * period:
+                raise table.error(f"{name}.duration", f"{duration:g} s is {duration / period:.3g} samples of {label} "
+                                                      f"({period:g} s); give 1 to {most} samples")
+    if settings.sine is not None:
+        nyquist, label = min((0.5 / period, label) for label, (period, _) in periods.items())
+        if not settings.sine[1] < nyquist:
+            raise table.error("sine.frequency", f"{settings.sine[1]:g} Hz is not below the Nyquist frequency "
+                                                f"{nyquist:g} Hz of {label}")
 
 
 def _monte_carlo(table: _Table) -> MonteCarloSettings:
     values = {"draws": table.integer("draws", 50, minimum=1), "seed": table.integer("seed", 0),
               "bulk_modulus": table.pair("bulk_modulus", "Pa", None), "mass": table.pair("mass", "kg", None),
-              "centre_leakage": table.pair("centre_leakage", "m^5/(N*s)", None)}
+              "centre_leakage": table.pair("centre_leakage", "m^5/(N*s)", None),
+              "required_pass_rate": table.number("required_pass_rate", "", 1.0),
+              "robust": table.flag("robust", False), "training_draws": table.integer("training_draws", 20, minimum=1)}
     table.done()
-    for name in ("bulk_modulus", "mass", "centre_leakage"):
+    for name, limit in (("draws", MonteCarloSettings.MAX_DRAWS), ("training_draws", MonteCarloSettings.MAX_TRAINING_DRAWS)):
+        if values[name] > limit:
+            raise table.error(name, f"must be an integer in [1, {limit}], got {values[name]}")
+    for name in MonteCarloSettings.PARAMETERS:
         pair = values[name]
-        if pair is not None and not 0 < pair[0] <= pair[1]:
-            raise table.error(name, f"must be 0 < low <= high, got {pair}")
+        if pair is not None and not 0 < pair[0] <= pair[1] < math.inf:
+            raise table.error(name, f"must be 0 < low <= high < inf, got {pair}")
+    if all(values[name] is None for name in MonteCarloSettings.PARAMETERS):
+        raise table.error("bulk_modulus", f"give at least one range to draw from: {list(MonteCarloSettings.PARAMETERS)}")
+    if not 0 < values["required_pass_rate"] <= 1:
+        raise table.error("required_pass_rate", f"must be in (0, 1], got {values['required_pass_rate']!r}")
     return MonteCarloSettings(**values)
+
+
+def _check_nesting(data: dict, source: str) -> None:
+    """Raise DesignFileError for tables or arrays nested deeper than :data:`MAX_NESTING` (walked without recursion)."""
+    pending = [(data, "", 1)]
+    while pending:
+        value, path, depth = pending.pop()
+        if depth > MAX_NESTING:
+            raise DesignFileError(f"{source}: {shown(path, 80)} nests {depth} levels deep; a design file nests at most "
+                                  f"{MAX_NESTING} (the schema needs 5)")
+        items = value.items() if isinstance(value, dict) else enumerate(value) if isinstance(value, list) else ()
+        for key, item in items:
+            if isinstance(item, (dict, list)):
+                child = f"{path}[{key}]" if isinstance(key, int) else f"{path}.{key}" if path else key
+                pending.append((item, child, depth + 1))
 
 
 def load_design(path) -> Design:
@@ -550,8 +735,10 @@ def load_design(path) -> Design:
     Raises
     ------
     DesignFileError
-        Missing path, a directory, unreadable or non-UTF-8 bytes, TOML syntax errors, and every
-        schema error (naming the key path and the valid choices).
+        Missing path, a directory, unreadable or non-UTF-8 bytes, more than :data:`MAX_FILE_BYTES`,
+        TOML syntax errors (an integer of more than 4300 digits included), tables or arrays nested
+        deeper than :data:`MAX_NESTING`, every schema error (naming the key path and the valid
+        choices) and physically absurd plants (:mod:`workbench.plants.sanity`).
     """
     path = Path(path)
     if not path.exists():
@@ -559,16 +746,25 @@ def load_design(path) -> Design:
     if path.is_dir():
         raise DesignFileError(f"{path}: is a directory, not a design file")
     try:
-        raw = path.read_bytes()
+        with path.open("rb") as stream:
+            raw = stream.read(MAX_FILE_BYTES + 1)
         text = raw.decode("utf-8")
     except OSError as error:
         raise DesignFileError(f"{path}: cannot read ({error.strerror})") from error
     except UnicodeDecodeError as error:
         raise DesignFileError(f"{path}: not a UTF-8 text file (byte {error.start})") from error
+    if len(raw) > MAX_FILE_BYTES:
+        raise DesignFileError(f"{path}: larger than {MAX_FILE_BYTES} bytes; a design file is a few kB")
     try:
         data = tomllib.loads(text)
     except tomllib.TOMLDecodeError as error:
         raise DesignFileError(f"{path}: TOML syntax error: {error}") from error
+    except RecursionError as error:
+        raise DesignFileError(f"{path}: arrays or inline tables nest too deeply for the TOML reader; a design "
+                              f"nests at most {MAX_NESTING} levels") from error
+    except ValueError as error:  # tomllib's integers: Python refuses to read more than 4300 digits
+        raise DesignFileError(f"{path}: TOML value error: {error}") from error
+    _check_nesting(data, str(path))
     if not data:
         raise DesignFileError(f"{path}: empty design file; a design needs [design], [plant] or [requirements], "
                               "[controller] and [[specs]]")

@@ -6,6 +6,8 @@ Every error the library raises on bad input derives from :class:`WorkbenchError`
 
 from __future__ import annotations
 
+import reprlib
+
 
 class WorkbenchError(Exception):
     """Base class of every error raised by workbench."""
@@ -53,3 +55,43 @@ class ResultsError(WorkbenchError, ValueError):
 
 class DesignFileError(WorkbenchError):
     """A design file is malformed: names the file, the key path and the valid choices."""
+
+
+class SolverError(ConvergenceError):
+    """A numerical solver gave up (CVODES ``CV_TOO_MUCH_WORK``, IPOPT, OSQP): names the solver, its status and the run.
+
+    Raised for well-formed designs whose numbers make the solve impossible within its bounded
+    work (an extremely stiff plant, a resonance far above the simulated horizon's resolution), so
+    the CLI reports it as bad input (exit 2): no verdict can be certified without the evidence.
+    """
+
+
+class OutputPathError(WorkbenchError):
+    """A report folder cannot be written (a file in its place, no write permission, a name too long)."""
+
+
+class ImplausibleResultError(WorkbenchError):
+    """A run produced a number no certified verdict may rest on (NaN, or an infinity the loop cannot have)."""
+
+
+def shown(value: object, limit: int = 60) -> str:
+    """``repr(value)`` cut to about ``limit`` characters and a few nesting levels, for one-line error messages.
+
+    Examples
+    --------
+    >>> len(shown("x" * 10_000)) <= 60
+    True
+    >>> shown([[[[[[[[1]]]]]]]])
+    '[[[[[[...]]]]]]'
+    """
+    text = _REPR.repr(value)
+    return text if len(text) <= limit else f"{text[:limit // 2 - 3]}...{text[-(limit // 2):]}"
+
+
+def _repr() -> reprlib.Repr:
+    short = reprlib.Repr()  # Python 3.11's Repr takes no keyword arguments
+    short.maxlevel, short.maxlist, short.maxdict, short.maxstring, short.maxlong, short.maxother = 5, 6, 6, 60, 40, 60
+    return short
+
+
+_REPR = _repr()

@@ -15,12 +15,13 @@ import control
 import numpy as np
 
 from workbench import __version__
-from workbench.analysis.closed_loop import LoopAnalysis
+from workbench.analysis.closed_loop import LoopAnalysis, LoopMargins
 from workbench.analysis.frequency import sampled_response
 from workbench.analysis.simulation import TimeResponse
 from workbench.design import Design
 from workbench.reproduction import Comparison
 from workbench.specs.base import Verdict
+from workbench.specs.frequency import LOWEST_FREQUENCY
 from workbench.tuning.problem import Scenario, TuningResult
 from workbench.tuning.studies import MonteCarloResult
 
@@ -40,38 +41,63 @@ def _parameters(obj) -> dict:
     return result
 
 
+def _margins(margins: LoopMargins) -> dict:
+    return {"gain_margin_db": margins.gain.value_db, "gain_margin_frequency_rad_s": margins.gain.frequency,
+            "gain_reduction_margin_db": margins.gain.reduction_db,
+            "gain_reduction_frequency_rad_s": margins.gain.reduction_frequency,
+            "phase_margin_deg": margins.phase.value_deg, "phase_margin_frequency_rad_s": margins.phase.frequency}
+
+
 def loop_summary(analysis: LoopAnalysis) -> dict:
-    return {"K_v": analysis.K_v, "gain_margin_db": analysis.gain_margin.value_db,
-            "gain_margin_frequency_rad_s": analysis.gain_margin.frequency,
-            "phase_margin_deg": analysis.phase_margin.value_deg,
-            "phase_margin_frequency_rad_s": analysis.phase_margin.frequency,
-            "bandwidth_rad_s": analysis.bandwidth, "static_stiffness_N_per_m": analysis.static_stiffness,
+    """The loop measures: margins at every loop-breaking point, and the headline margins, the smallest over
+    the points (``gain_margin_at``/``phase_margin_at`` name where)."""
+    margins = {point: analysis.margins(point) for point in analysis.loop_points}
+    gain_at = min(margins, key=lambda point: margins[point].gain.worst_db)
+    phase_at = min(margins, key=lambda point: margins[point].phase.value_deg)
+    low_stiffness, _ = analysis.minimum_stiffness(LOWEST_FREQUENCY, LOWEST_FREQUENCY)
+    return {"K_v": analysis.K_v, "gain_margin_db": margins[gain_at].gain.worst_db,
+            "gain_margin_frequency_rad_s": _worst_gain_frequency(margins[gain_at]), "gain_margin_at": gain_at,
+            "phase_margin_deg": margins[phase_at].phase.value_deg,
+            "phase_margin_frequency_rad_s": margins[phase_at].phase.frequency, "phase_margin_at": phase_at,
+            "margins": {point: _margins(value) for point, value in margins.items()},
+            "bandwidth_rad_s": analysis.bandwidth, "feedback_bandwidth_rad_s": analysis.feedback_bandwidth,
+            "static_stiffness_N_per_m": analysis.static_stiffness,
+            "low_frequency_stiffness_N_per_m": low_stiffness, "low_frequency_rad_s": LOWEST_FREQUENCY,
             "stable": analysis.stable}
 
 
-def _frequency_series(analysis: LoopAnalysis) -> tuple[np.ndarray, np.ndarray]:
-    """The open loop on the analysis grid, thinned to about 400 points for the figures."""
-    grid, response = sampled_response(analysis.loop.open_loop)
+def _worst_gain_frequency(margins: LoopMargins) -> float:
+    gain = margins.gain
+    return gain.frequency if gain.value_db <= gain.reduction_db else gain.reduction_frequency
+
+
+def _frequency_series(analysis: LoopAnalysis, point: str = "valve_input") -> tuple[np.ndarray, np.ndarray]:
+    """The loop broken at ``point`` on the analysis grid, thinned to about 400 points for the figures."""
+    grid, response = sampled_response(analysis.loop.broken_at(point))
     step = max(1, grid.size // 400)
     return grid[::step], response[::step]
 
 
-def _bode(analysis: LoopAnalysis) -> dict:
+def _bode(analysis: LoopAnalysis, point: str = "valve_input") -> dict:
     """ω, |L| in dB and the unwrapped phase of a loop, thinned for the figures."""
-    omega, response = _frequency_series(analysis)
+    omega, response = _frequency_series(analysis, point)
     return {"omega_rad_s": omega, "magnitude_db": 20 * np.log10(np.abs(response)),
             "phase_deg": np.degrees(np.unwrap(np.angle(response)))}
 
 
 def series(design: Design, scenarios: tuple[Scenario, ...], analyses: list[LoopAnalysis],
-           nonlinear: TimeResponse) -> dict:
-    """Figure data: Bode and Nyquist of the nominal loop, the step (linear vs ``nonlinear``, the nominal
-    scenario's simulated test step), dynamic stiffness."""
-    nominal, analysis = scenarios[0], analyses[0]
-    _, response = _frequency_series(analysis)
-    summary = loop_summary(analysis)
-    bode = {**_bode(analysis), **{key: summary[key] for key in (
-        "gain_margin_db", "gain_margin_frequency_rad_s", "phase_margin_deg", "phase_margin_frequency_rad_s")}}
+           nonlinear: TimeResponse, worst: int = 0) -> dict:
+    """Figure data: Bode and Nyquist of the worst scenario's loop broken at the point of its smallest gain
+    margin (with that point's margins), the step (linear vs ``nonlinear``, that scenario's simulated test
+    step), dynamic stiffness."""
+    nominal, analysis = scenarios[worst], analyses[worst]
+    point = loop_summary(analysis)["gain_margin_at"]
+    _, response = _frequency_series(analysis, point)
+    margins = _margins(analysis.margins(point))
+    bode = {**_bode(analysis, point), "scenario": nominal.name, "point": point,
+            **{key: margins[key] for key in ("phase_margin_deg", "phase_margin_frequency_rad_s")},
+            "gain_margin_db": analysis.margins(point).gain.worst_db,
+            "gain_margin_frequency_rad_s": _worst_gain_frequency(analysis.margins(point))}
     start = float(nominal.point.state[0])
     channel = analysis.loop.channel("position", "reference")
     times = nonlinear.time
@@ -81,7 +107,7 @@ def series(design: Design, scenarios: tuple[Scenario, ...], analyses: list[LoopA
     stiffness_omega = np.logspace(-1, 4, 300)
     scenario_bode = []
     if len(scenarios) > 1:
-        scenario_bode = [{"name": scenario.name, **_bode(other)} for scenario, other in zip(scenarios, analyses)]
+        scenario_bode = [{"name": scenario.name, **_bode(other, point)} for scenario, other in zip(scenarios, analyses)]
     return {
         "bode": bode,
         "nyquist": {"real": response.real, "imag": response.imag},
@@ -129,41 +155,86 @@ def comparison_block(comparison) -> dict:
     }
 
 
+def _parameter(p, tolerance: float = 1e-6) -> dict:
+    """A controller parameter for the results; ``at_bound`` names the bound a tuned value ended on."""
+    at_bound = None
+    if p.tunable:
+        span = abs(p.upper - p.lower)
+        if abs(p.value - p.lower) <= tolerance * max(span, abs(p.lower)):
+            at_bound = "lower"
+        elif abs(p.upper - p.value) <= tolerance * max(span, abs(p.upper)):
+            at_bound = "upper"
+    return {"name": p.name, "value": p.value, "unit": p.unit, "tunable": p.tunable, "lower": p.lower,
+            "upper": p.upper, "at_bound": at_bound}
+
+
+def _draw(draw) -> dict | None:
+    return None if draw is None else {"index": draw.index, "parameters": draw.parameters, "passed": draw.passed,
+                                      "failed": list(draw.failed), "normalized": draw.normalized}
+
+
+def monte_carlo_block(study: MonteCarloResult | None, robust=None, error: str | None = None) -> dict | None:
+    """The results' ``monte_carlo``: pass rate with its 95 % interval, the requirement, the worst draw, and the
+    nominal design's pass rate when the design was tuned robustly."""
+    if study is None and error is None:
+        return None
+    if study is None:
+        return {"error": error, "meets_requirement": False}
+    low, high = study.confidence_interval()
+    block = {"draws": study.draws, "passed": study.passed, "pass_rate": study.pass_rate,
+             "confidence_interval": [low, high], "required_pass_rate": study.required_pass_rate,
+             "meets_requirement": study.meets_requirement, "worst_draw": _draw(study.worst_draw),
+             "worst": dict(study.worst), "robust": None}
+    if robust is not None:
+        block["robust"] = {"before_pass_rate": robust.before.pass_rate, "before_passed": robust.before.passed,
+                           "rounds": robust.rounds, "added": list(robust.added),
+                           "training_pass_rate": robust.training_pass_rate, "message": robust.message}
+    return block
+
+
 def build_results(design: Design, controller, verdicts: tuple[Verdict, ...], scenarios: tuple[Scenario, ...],
                   analyses: list[LoopAnalysis], step: TimeResponse, tuning: TuningResult | None,
-                  monte_carlo: MonteCarloResult | None, log: list[str], comparison=None) -> dict:
-    """The results dictionary of one run (see ``workbench/report/schema.md``)."""
-    nominal = scenarios[0]
-    characteristics = dataclasses.asdict(design.servo.characteristics(nominal.point))
+                  monte_carlo: MonteCarloResult | None, log: list[str], comparison=None, worst: int = 0,
+                  robust=None, study_error: str | None = None) -> dict:
+    """The results dictionary of one run (see ``workbench/report/schema.md``).
+
+    ``worst`` is the index of the scenario the headline, the loop table and the figures show (the one
+    closest to failing); ``passed`` is the worst over every scenario, loop point and Monte Carlo draw.
+    """
+    shown = scenarios[worst]
+    characteristics = dataclasses.asdict(design.servo.characteristics(shown.point))
+    parameters = [_parameter(p) for p in controller.parameters]
+    monte_carlo_results = monte_carlo_block(monte_carlo, robust, study_error)
+    specs_met = all(v.passed for v in verdicts if v.hard)
     results = {
         "schema": SCHEMA,
         "design": {"name": design.name, "title": design.title, "file": design.source,
                    "description": design.description},
         "plant": {"kind": type(design.servo).__name__, "parameters": _parameters(design.servo),
-                  "operating_point": {"position": float(nominal.point.state[0]),
-                                      "load_force": float(nominal.point.input[1])},
+                  "operating_point": {"position": float(shown.point.state[0]),
+                                      "load_force": float(shown.point.input[1])},
                   "characteristics": characteristics},
         "sizing": None if design.sizing is None else [dataclasses.asdict(step) for step in design.sizing.steps],
         "controller": {"kind": type(controller).__name__,
                        "structure": {"elements": [type(e).__name__ for e in controller.elements],
                                      "output_limits": controller.output_limits,
                                      "anti_windup": controller.anti_windup, "sample_time": controller.sample_time},
-                       "parameters": [{"name": p.name, "value": p.value, "unit": p.unit, "tunable": p.tunable,
-                                       "lower": p.lower, "upper": p.upper} for p in controller.parameters]},
-        "loop": loop_summary(analyses[0]),
-        "specs": [{"kind": v.kind, "scenario": v.scenario, "value": v.value, "limit": v.limit, "unit": v.unit,
-                   "hard": v.hard, "passed": v.passed, "normalized": v.normalized} for v in verdicts],
-        "passed": all(v.passed for v in verdicts if v.hard),
+                       "parameters": parameters},
+        "loop": {"scenario": shown.name, **loop_summary(analyses[worst])},
+        "specs": [{"kind": v.kind, "scenario": v.scenario, "at": v.at, "value": v.value, "limit": v.limit,
+                   "unit": v.unit, "hard": v.hard, "passed": v.passed, "normalized": v.normalized} for v in verdicts],
+        "specs_met": specs_met,
+        "passed": specs_met and (monte_carlo_results is None or monte_carlo_results["meets_requirement"]),
         "tuning": None if tuning is None else {
             "success": tuning.success, "iterations": tuning.iterations, "wall_time_s": tuning.wall_time_s,
             "message": tuning.message, "objective": tuning.objective,
             "active_constraints": list(tuning.active_constraints), "conflicting": list(tuning.conflicting),
-            "retries": tuning.retries},
+            "retries": tuning.retries,
+            "at_bounds": [f"{p['name']} ({p['at_bound']})" for p in parameters if p["at_bound"]]},
         "scenarios": [{"name": s.name, "position": float(s.point.state[0]), "load_force": float(s.point.input[1]),
-                       "loop": loop_summary(a)} for s, a in zip(scenarios, analyses)],
-        "monte_carlo": None if monte_carlo is None else {"draws": monte_carlo.draws, "passed": monte_carlo.passed,
-                                                         "pass_rate": monte_carlo.pass_rate},
-        "series": series(design, scenarios, analyses, step),
+                       "worst": k == worst, "loop": loop_summary(a)} for k, (s, a) in enumerate(zip(scenarios, analyses))],
+        "monte_carlo": monte_carlo_results,
+        "series": series(design, scenarios, analyses, step, worst),
         "log": list(log),
         "provenance": provenance(design.sha256),
         "comparison": None if comparison is None else comparison_block(comparison),

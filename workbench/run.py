@@ -3,29 +3,112 @@
 from __future__ import annotations
 
 import dataclasses
+from dataclasses import dataclass
 from typing import Callable
 
 from workbench.design import Design, MonteCarloSettings
 from workbench.errors import WorkbenchError
 from workbench.results import build_results
 from workbench.tuning.casadi_tuner import CasadiTuner
-from workbench.tuning.problem import TuningProblem
+from workbench.tuning.problem import Scenario, TuningProblem, TuningResult
 from workbench.tuning.studies import MonteCarloResult, monte_carlo
+
+#: robust tuning: re-tune at most this often, adding at most this many failing training draws each time
+ROBUST_ROUNDS = 6
+ROBUST_DRAWS_PER_ROUND = 3
+
+
+def with_parameters(design: Design, parameters: dict):
+    """The design's servo with drawn ``parameters`` (bulk modulus, mass, centre leakage; SI)."""
+    servo = design.servo
+    if "bulk_modulus" in parameters:
+        servo = dataclasses.replace(servo, fluid=dataclasses.replace(servo.fluid, bulk_modulus=parameters["bulk_modulus"]))
+    if "mass" in parameters:
+        servo = dataclasses.replace(servo, load=dataclasses.replace(servo.load, mass=parameters["mass"]))
+    if "centre_leakage" in parameters:
+        valve = dataclasses.replace(servo.valve, centre_leakage=parameters["centre_leakage"])
+        servo = dataclasses.replace(servo, valve=valve)
+    return servo
 
 
 def _sampler(design: Design, settings: MonteCarloSettings):
+    """``rng -> (servo, parameters)``: each ranged parameter drawn uniformly."""
     def sample(rng):
-        servo = design.servo
-        if settings.bulk_modulus is not None:
-            fluid = dataclasses.replace(servo.fluid, bulk_modulus=rng.uniform(*settings.bulk_modulus))
-            servo = dataclasses.replace(servo, fluid=fluid)
-        if settings.mass is not None:
-            servo = dataclasses.replace(servo, load=dataclasses.replace(servo.load, mass=rng.uniform(*settings.mass)))
-        if settings.centre_leakage is not None:
-            valve = dataclasses.replace(servo.valve, centre_leakage=rng.uniform(*settings.centre_leakage))
-            servo = dataclasses.replace(servo, valve=valve)
-        return servo
+        parameters = {name: float(rng.uniform(*getattr(settings, name))) for name in settings.PARAMETERS
+                      if getattr(settings, name) is not None}
+        return with_parameters(design, parameters), parameters
     return sample
+
+
+@dataclass(frozen=True)
+class RobustTuning:
+    """How a robust tune went: the fresh-draw pass rate of the nominal design, and the draws added.
+
+    Attributes
+    ----------
+    before : MonteCarloResult
+        The nominal design checked on the study's (fresh) draws.
+    rounds : int
+        Re-tunes after the nominal one.
+    added : tuple of dict
+        The training draws designed against (their parameters), in the order they were added.
+    training_pass_rate : float
+        The final design's pass rate on the training draws.
+    message : str
+    """
+
+    before: MonteCarloResult
+    rounds: int
+    added: tuple[dict, ...]
+    training_pass_rate: float
+    message: str
+
+
+def robust_tune(design: Design, problem: TuningProblem, tuner: CasadiTuner, nominal: TuningResult,
+                progress: Callable[[str], None]) -> tuple[TuningProblem, TuningResult, RobustTuning]:
+    """Tune against the sampled worst case of the Monte Carlo set (the scenario approach).
+
+    The training draws (``training_draws``, seeded apart from the study's) are certified; the worst
+    failing ones (at most :data:`ROBUST_DRAWS_PER_ROUND`) join the problem as scenarios at every
+    operating position and the design is re-tuned from the last one, until the training pass rate
+    reaches ``required_pass_rate``, a re-tune is infeasible (the last feasible design is kept) or
+    :data:`ROBUST_ROUNDS` are used. The verdict then comes from the study's fresh draws, never the
+    training draws.
+    """
+    settings = design.monte_carlo
+    sample = _sampler(design, settings)
+    before = monte_carlo(problem, nominal.values, sample, positions=design.positions, draws=settings.draws,
+                         seed=settings.seed, required_pass_rate=settings.required_pass_rate)
+    result, added, retunes = nominal, [], 0
+    message = "the nominal design already meets the pass rate on the training draws"
+    for round_ in range(ROBUST_ROUNDS + 1):
+        training = monte_carlo(problem, result.values, sample, positions=design.positions,
+                               draws=settings.training_draws, seed=settings.seed + 1,
+                               required_pass_rate=settings.required_pass_rate)
+        if training.meets_requirement:
+            message = message if round_ == 0 else f"meets the pass rate on the training draws after {round_} re-tune(s)"
+            break
+        if round_ == ROBUST_ROUNDS:
+            message = f"stopped after {ROBUST_ROUNDS} re-tunes; the training pass rate is {training.pass_rate:.0%}"
+            break
+        failing = sorted((d for d in training.outcomes if not d.passed), key=lambda d: -d.normalized)
+        chosen = failing[:ROBUST_DRAWS_PER_ROUND]
+        scenarios = tuple(Scenario.at(with_parameters(design, draw.parameters), x, design.load_force,
+                                      name=f"training draw {draw.index} at x = {x:g} m", step=design.step,
+                                      duration=design.duration)
+                          for draw in chosen for x in design.positions)
+        candidate = dataclasses.replace(problem, scenarios=problem.scenarios + scenarios,
+                                        controller=problem.controller.with_values(result.values))
+        progress(f"robust tuning round {round_ + 1}: designing against {len(chosen)} more training draw(s)")
+        retuned = tuner.tune(candidate)
+        if not retuned.success:
+            message = (f"re-tuning against training draw {chosen[0].index} is infeasible "
+                       f"({', '.join(retuned.conflicting) or retuned.message}); the last feasible design is kept")
+            break
+        problem, result, retunes = candidate, retuned, retunes + 1
+        added.extend(draw.parameters for draw in chosen)
+    return problem, result, RobustTuning(before=before, rounds=retunes, added=tuple(added),
+                                         training_pass_rate=training.pass_rate, message=message)
 
 
 def run_design(design: Design, tune: bool, progress: Callable[[str], None] = lambda message: None) -> dict:
@@ -34,16 +117,21 @@ def run_design(design: Design, tune: bool, progress: Callable[[str], None] = lam
     Returns
     -------
     dict
-        The results dictionary; ``results["passed"]`` tells whether every hard spec was met.
+        The results dictionary; ``results["passed"]`` is true only if every hard spec was met in every
+        scenario at every loop point and the Monte Carlo check (if any) reached its required pass rate.
     """
     problem: TuningProblem = design.problem()
     log = [f"design {design.name}: {len(problem.scenarios)} scenario(s), {len(design.specs)} spec(s)"]
-    tuning = None
+    tuning, robust = None, None
     if tune:
         tunable = [p.name for p in design.controller.parameters if p.tunable]
         progress(f"tuning {', '.join(tunable)} over {len(problem.scenarios)} scenario(s)"
                  + (f" with {design.tuner.multistart} extra starts" if design.tuner.multistart else ""))
-        tuning = CasadiTuner(max_retries=design.tuner.max_retries).tune(problem)
+        tuner = CasadiTuner(max_retries=design.tuner.max_retries)
+        tuning = tuner.tune(problem)
+        if design.monte_carlo is not None and design.monte_carlo.robust and tuning.success:
+            problem, tuning, robust = robust_tune(design, problem, tuner, tuning, progress)
+            log.append(f"robust tuning: {robust.message}; {len(robust.added)} training draw(s) added")
         controller = design.controller.with_values(tuning.values)
         verdicts = tuning.verdicts
         log.append(f"tuner: {tuning.message}; {tuning.iterations} IPOPT iterations, {tuning.retries} retries, "
@@ -56,19 +144,22 @@ def run_design(design: Design, tune: bool, progress: Callable[[str], None] = lam
     if not tune:
         verdicts = problem.certify(controller, evidences)
     analyses = [evidence.analysis for evidence in evidences]
+    worst = worst_scenario(verdicts, problem.scenarios)
     # the report's nonlinear step is the certificate's when a time-domain spec asked for it
-    step = evidences[0].response or problem.scenarios[0].evidence(controller, simulate_step=True).response
-    study: MonteCarloResult | None = None
+    step = evidences[worst].response or problem.scenarios[worst].evidence(controller, simulate_step=True).response
+    study, study_error = None, None
     if design.monte_carlo is not None:
         progress(f"Monte Carlo check over {design.monte_carlo.draws} random plants")
         try:
             study = monte_carlo(problem, controller.values(), _sampler(design, design.monte_carlo),
                                 positions=design.positions, draws=design.monte_carlo.draws,
-                                seed=design.monte_carlo.seed)
+                                seed=design.monte_carlo.seed, required_pass_rate=design.monte_carlo.required_pass_rate)
         except WorkbenchError as error:
-            log.append(f"Monte Carlo check stopped: {error}")
+            study_error = f"the Monte Carlo check could not be completed: {error}"
+            log.append(study_error)
         else:
-            log.append(f"Monte Carlo: {study.passed}/{study.draws} draws pass every hard spec")
+            log.append(f"Monte Carlo: {study.passed}/{study.draws} draws pass every hard spec "
+                       f"(required {study.required_pass_rate:.0%})")
     comparison = None
     if design.comparison is not None:
         from workbench.comparison_run import run_comparison
@@ -80,4 +171,11 @@ def run_design(design: Design, tune: bool, progress: Callable[[str], None] = lam
     failed = [f"{v.kind} @ {v.scenario}" for v in verdicts if v.hard and not v.passed]
     log.append("every hard spec certified met" if not failed else f"hard specs failed: {', '.join(failed)}")
     return build_results(design, controller, verdicts, problem.scenarios, analyses, step, tuning, study, log,
-                         comparison)
+                         comparison, worst=worst, robust=robust, study_error=study_error)
+
+
+def worst_scenario(verdicts, scenarios: tuple[Scenario, ...]) -> int:
+    """Index of the scenario closest to failing (or failing most): the largest normalized hard verdict."""
+    def severity(scenario: Scenario) -> float:
+        return max((v.normalized for v in verdicts if v.hard and v.scenario == scenario.name), default=0.0)
+    return max(range(len(scenarios)), key=lambda k: (severity(scenarios[k]), -k))

@@ -3,6 +3,13 @@
 Numbers without a unit are taken as SI. Frequencies in Hz are converted to rad/s with the 2π
 factor (pint treats the radian as dimensionless and would not). Margins in dB are plain numbers
 with an optional "dB" suffix. This module is used only where text enters the program.
+
+Strings are screened before pint sees them (:func:`screen`), because pint evaluates its
+expressions with Python's exact integers: ``"9**9**9 Pa"`` would run for ever and
+``"10^400 Pa"`` overflows a float. A unit string is at most :data:`MAX_LENGTH` characters,
+nests parentheses at most :data:`MAX_NESTING` deep, and every exponent is one plain number of
+magnitude at most :data:`MAX_EXPONENT` (``m^5``, ``s^-2``, ``m^(1/2)``), never itself raised to a
+power. Every result must be a finite float.
 """
 
 from __future__ import annotations
@@ -13,7 +20,7 @@ import re
 
 import pint
 
-from workbench.errors import WorkbenchError
+from workbench.errors import WorkbenchError, shown
 
 
 class UnitError(WorkbenchError, ValueError):
@@ -33,6 +40,56 @@ def registry() -> pint.UnitRegistry:
 _DECIBEL = re.compile(r"^\s*([-+0-9.eE]+)\s*dB\s*$")
 _HERTZ = re.compile(r"\b[kMG]?Hz\b")
 
+#: longest unit string read (the longest in the shipped designs, "1.2e-11 m^5/(N*s)", has 17)
+MAX_LENGTH = 80
+#: deepest parenthesis nesting ("m^5/(N*s)" nests one level)
+MAX_NESTING = 4
+#: largest exponent magnitude (SI derived units need at most m^5 and s^-4)
+MAX_EXPONENT = 12
+_POWER = re.compile(r"\*\*|\^")
+#: what may follow a power operator: one number, or one parenthesized number or fraction
+_EXPONENT = re.compile(r"\s*(?:([-+]?\d+(?:\.\d*)?)(?![\w.])|\(\s*([-+]?\d+(?:\.\d*)?)(?:\s*/\s*(\d+(?:\.\d*)?))?\s*\))")
+
+
+def screen(text: str, unit: str) -> None:
+    """Refuse unit strings whose evaluation could hang or overflow, before pint evaluates them.
+
+    Raises
+    ------
+    UnitError
+        Longer than :data:`MAX_LENGTH`, parentheses nested deeper than :data:`MAX_NESTING`, an
+        exponent that is not a plain number of magnitude <= :data:`MAX_EXPONENT`, or a power of a
+        power (an exponent tower such as ``"9**9**9"``).
+
+    Examples
+    --------
+    >>> screen("1.2e-11 m^5/(N*s)", "m^5/(N*s)")
+    >>> screen("9**9**9 Pa", "Pa")
+    Traceback (most recent call last):
+    ...
+    workbench.units.UnitError: '9**9**9 Pa': an exponent may not itself be raised to a power (no exponent towers)
+    """
+    if len(text) > MAX_LENGTH:
+        raise UnitError(f"{shown(text)} is {len(text)} characters long; a value with its unit has at most "
+                        f"{MAX_LENGTH}", unit)
+    depth = 0
+    for character in text:
+        depth += {"(": 1, ")": -1}.get(character, 0)
+        if depth > MAX_NESTING:
+            raise UnitError(f"{text!r} nests parentheses more than {MAX_NESTING} deep", unit)
+    for operator in _POWER.finditer(text):
+        exponent = _EXPONENT.match(text, operator.end())
+        if exponent is None:
+            raise UnitError(f"{text!r}: an exponent must be a plain number (m^5, s^-2, m^(1/2))", unit)
+        value = float(exponent.group(1) or exponent.group(2))
+        if exponent.group(3) is not None:
+            value /= float(exponent.group(3)) or math.nan
+        if not abs(value) <= MAX_EXPONENT:
+            raise UnitError(f"{text!r}: exponent {exponent.group(0).strip()} is outside [-{MAX_EXPONENT}, "
+                            f"{MAX_EXPONENT}]", unit)
+        if _POWER.match(text[exponent.end():].lstrip()):
+            raise UnitError(f"{text!r}: an exponent may not itself be raised to a power (no exponent towers)", unit)
+
 
 def to_si(value, unit: str) -> float:
     """``value`` (a number in SI, or a string with a unit) as a float in ``unit``.
@@ -48,7 +105,9 @@ def to_si(value, unit: str) -> float:
     Raises
     ------
     UnitError
-        Wrong type, an unknown unit, or the wrong dimension ("210 kg" for a pressure).
+        Wrong type, an unknown unit, the wrong dimension ("210 kg" for a pressure), a string
+        :func:`screen` refuses, or a result that is not a finite float (``nan``, ``1e999``,
+        ``10^300 * 10^300 Pa``, an integer beyond 1.8e308).
 
     Examples
     --------
@@ -58,15 +117,14 @@ def to_si(value, unit: str) -> float:
     314.159
     """
     if isinstance(value, bool) or not isinstance(value, (int, float, str)):
-        raise UnitError(f"expected a number or a string with a unit, got {type(value).__name__} {value!r}", unit)
+        raise UnitError(f"expected a number or a string with a unit, got {type(value).__name__} {shown(value)}", unit)
     if not isinstance(value, str):
-        if not math.isfinite(value):
-            raise UnitError(f"{value!r} is not a finite number", unit)
-        return float(value)
+        return _finite(value, value, unit)
+    screen(value, unit)
     if unit == "dB":
         match = _DECIBEL.match(value)
         if match:
-            return float(match.group(1))
+            return _finite(value, _float(value, match.group(1), unit), unit)
     try:
         quantity = registry().Quantity(value)
     except Exception as error:  # pint's parser raises many types (tokenize, syntax, undefined unit, ...)
@@ -78,9 +136,25 @@ def to_si(value, unit: str) -> float:
             result = quantity.to(unit or "dimensionless").magnitude
     except pint.errors.DimensionalityError as error:
         raise UnitError(f"{value!r} is not in {unit or 'a dimensionless unit'} ({error})", unit) from error
-    except (pint.errors.PintError, ValueError, TypeError) as error:
+    except OverflowError as error:
+        raise UnitError(f"{value!r} overflows a float (beyond 1.8e308)", unit) from error
+    except (pint.errors.PintError, ValueError, TypeError, ArithmeticError) as error:
         raise UnitError(f"cannot convert {value!r} to {unit} ({error})", unit) from error
-    result = float(result)
+    return _finite(value, result, unit)
+
+
+def _float(written, number, unit: str) -> float:
+    try:
+        return float(number)
+    except OverflowError as error:
+        raise UnitError(f"{shown(written)} overflows a float (beyond 1.8e308)", unit) from error
+    except (TypeError, ValueError) as error:
+        raise UnitError(f"cannot read {shown(written)} as a number", unit) from error
+
+
+def _finite(written, number, unit: str) -> float:
+    """``number`` as a finite float; ``written`` is the value as the user wrote it, for the message."""
+    result = _float(written, number, unit)
     if not math.isfinite(result):
-        raise UnitError(f"{value!r} is not finite", unit)
+        raise UnitError(f"{shown(written)} is not a finite number", unit)
     return result

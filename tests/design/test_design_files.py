@@ -100,7 +100,7 @@ MALFORMED = [
     (("specs",), [{"kind": "phase_margin", "limit": "45 deg", "hard": "yes"}], "specs[0].hard"),
     (("specs",), [{"kind": "bandwidth_min", "limit": "12 m"}], "specs[0].limit"),
     (("scenarios", "positions"), ["2 m"], "scenarios.positions[0]"),
-    (("scenarios", "positions"), ["0 m"], "chamber A"),
+    (("scenarios", "positions"), ["0 m"], "scenarios.positions[0] = 0 m is 0 m from an end stop"),
     (("scenarios", "positions"), [], "scenarios.positions"),
     (("scenarios", "load_force"), "50 kN", "load_force"),
     (("tuner", "objective"), "happiness", "tuner.objective"),

@@ -107,8 +107,8 @@ def build_results():
              "hard": True, "passed": True, "normalized": 0.9995},
             {"kind": "phase_margin", "scenario": "nominal", "value": phase_margin, "limit": 45.0, "unit": "deg",
              "hard": True, "passed": True, "normalized": 0.51},
-            {"kind": "static_stiffness", "scenario": "nominal", "value": 4.0e6, "limit": 5.0e6, "unit": "N/m",
-             "hard": True, "passed": False, "normalized": 1.25},
+            {"kind": "static_stiffness", "scenario": "nominal", "at": "static", "value": 4.0e6, "limit": 5.0e6,
+             "unit": "N/m", "hard": True, "passed": False, "normalized": 1.25},
             {"kind": "overshoot", "scenario": "nominal", "value": 0.0, "limit": 0.05, "unit": "", "hard": False,
              "passed": True, "normalized": 0.0},
         ],
@@ -129,7 +129,8 @@ def build_results():
         ],
         "series": {
             "bode": dict(bode_arrays(omega), gain_margin_db=gain_margin, gain_margin_frequency_rad_s=OMEGA_H,
-                         phase_margin_deg=phase_margin, phase_margin_frequency_rad_s=crossover),
+                         phase_margin_deg=phase_margin, phase_margin_frequency_rad_s=crossover,
+                         scenario="mid-stroke", point="valve_input"),
             "nyquist": {"real": response.real.tolist(), "imag": response.imag.tolist()},
             "step": {"time_s": time.tolist(), "reference_m": np.where(time > 0, 0.01, 0.0).tolist(),
                      "linear_m": step_positions(time, K_V).tolist(), "nonlinear_m": step_positions(time, 11.5).tolist(),
@@ -183,7 +184,7 @@ def test_gain_margin_of_the_example_is_six_db():
 
 
 def test_spec_rows_and_failing_row_are_shown(page):
-    assert '<tr class="fail hard"><td>static_stiffness</td><td>nominal</td><td class="number">4×10⁶</td>' \
+    assert '<tr class="fail hard"><td>static_stiffness</td><td>nominal</td><td>static</td><td class="number">4×10⁶</td>' \
            '<td class="number">5×10⁶</td><td>N/m</td>' in page
     assert page.count('<tr class="pass hard">') == 2 and page.count('<tr class="pass soft">') == 1
 
@@ -191,7 +192,7 @@ def test_spec_rows_and_failing_row_are_shown(page):
 def test_failing_design_has_fail_badge_naming_the_failed_hard_specs(page):
     assert '<span class="badge fail">FAIL</span>' in page and "badge pass" not in page
     assert "exits with code 1" in page
-    assert "Not met: static_stiffness (nominal)." in page
+    assert "Not met: static_stiffness (nominal, static)." in page
 
 
 def test_passing_design_has_pass_badge_and_exit_status_zero(results):
@@ -207,8 +208,9 @@ def test_every_section_title_is_shown(page):
 
 def test_figures_are_inline_svg(page):
     assert page.count("<svg") == 4
-    for caption in ("Bode diagram of the open loop with the scenario loops overlaid", "Nyquist diagram",
-                    "Step response", "Dynamic stiffness"):
+    for caption in ("Bode diagram of the loop broken at valve_input, mid-stroke with the scenario loops overlaid",
+                    "Nyquist diagram of the loop broken at valve_input, mid-stroke", "Step response",
+                    "Dynamic stiffness"):
         assert f"<figcaption>{caption}</figcaption>" in page
 
 
@@ -304,7 +306,7 @@ def test_bode_marks_margins_and_overlays_scenarios(results):
     magnitude, phase = bode_figure(series["bode"], series["scenario_bode"]).axes
     assert magnitude.texts[0].get_text() == "A_m = 6.003 dB at 94.3 rad/s"
     assert phase.texts[0].get_text().startswith("φ_m = 88")
-    assert [line.get_label() for line in magnitude.lines[:2]] == ["end of stroke", "nominal"]
+    assert [line.get_label() for line in magnitude.lines[:2]] == ["end of stroke", "mid-stroke, valve input"]
 
 
 def test_nyquist_shows_critical_point_unit_circle_and_margin(results):

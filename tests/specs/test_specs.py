@@ -36,23 +36,46 @@ def evidence(scenario):
 
 def test_margins_equal_python_control(evidence):
     gm, pm, *_ = control.stability_margins(evidence.analysis.loop.open_loop)
-    assert GainMarginSpec(limit=6.0).measure(evidence) == pytest.approx(20 * math.log10(gm), abs=1e-6)
-    assert PhaseMarginSpec(limit=45.0).measure(evidence) == pytest.approx(pm, abs=1e-6)
+    assert GainMarginSpec(limit=6.0, at="valve_input").measure(evidence) == pytest.approx(20 * math.log10(gm), abs=1e-6)
+    assert PhaseMarginSpec(limit=45.0, at="valve_input").measure(evidence) == pytest.approx(pm, abs=1e-6)
+
+
+def test_margins_at_every_point_are_the_smallest_over_the_broken_loops(evidence):
+    """With pressure feedback the three loop points are three loops; ``every`` keeps the worst and names it."""
+    loop = evidence.analysis.loop
+    assert loop.point_names == ("valve_input", "position_feedback", "pressure_feedback")
+    by_point = {}
+    for point in loop.point_names:
+        gm, pm, *_ = control.stability_margins(loop.broken_at(point))
+        by_point[point] = (20 * math.log10(gm), pm)
+    gain, phase = GainMarginSpec(limit=6.0).verdict(evidence), PhaseMarginSpec(limit=45.0).verdict(evidence)
+    worst_gain = min(by_point, key=lambda point: by_point[point][0])
+    worst_phase = min(by_point, key=lambda point: by_point[point][1])
+    assert (gain.value, gain.at) == (pytest.approx(by_point[worst_gain][0], abs=1e-6), worst_gain)
+    assert (phase.value, phase.at) == (pytest.approx(by_point[worst_phase][1], abs=1e-6), worst_phase)
+    assert gain.value < by_point["valve_input"][0] - 1.0  # the position loop holds less than the valve input
+
+
+def test_a_single_measured_signal_is_one_loop_point(scenario):
+    """P control: the valve input and the position feedback are the same loop, certified once."""
+    analysis = scenario.evidence(ServoController(pid=PID(kp=0.4)), simulate_step=False).analysis
+    assert analysis.loop.broken_at("valve_input") is analysis.loop.broken_at("position_feedback")
+    assert GainMarginSpec(limit=6.0).points(analysis) == ("valve_input",)
 
 
 def test_sensitivity_peak_and_disk_margin_equal_dense_evaluation(evidence):
     loop = evidence.analysis.loop.open_loop
     omega = np.logspace(-1, 4, 40001)
     value = evaluate(loop, omega)
-    assert SensitivityPeakSpec(limit=2.0).measure(evidence) == pytest.approx(np.max(1 / np.abs(1 + value)), rel=1e-5)
+    assert SensitivityPeakSpec(limit=2.0, at="valve_input").measure(evidence) == pytest.approx(np.max(1 / np.abs(1 + value)), rel=1e-5)
     disk, *_ = control.disk_margins(loop, omega, skew=0.0)
-    assert DiskMarginSpec(limit=0.5).measure(evidence) == pytest.approx(disk, rel=1e-4)
+    assert DiskMarginSpec(limit=0.5, at="valve_input").measure(evidence) == pytest.approx(disk, rel=1e-4)
 
 
 def test_linear_specs_read_the_analysis(evidence):
     analysis = evidence.analysis
-    assert BandwidthSpec(limit=10.0).measure(evidence) == analysis.bandwidth
-    assert StaticStiffnessSpec(limit=1e6).measure(evidence) == analysis.static_stiffness
+    assert BandwidthSpec(limit=10.0, channel="reference").measure(evidence) == analysis.bandwidth
+    assert BandwidthSpec(limit=10.0).measure(evidence) == analysis.feedback_bandwidth
     assert VelocityErrorSpec(limit=1e-3, velocity=0.1).measure(evidence) == 0.0  # integral action: type 2
 
 
@@ -98,8 +121,8 @@ def proxy_values(spec, scenario, evidence):
 
 
 def test_gain_margin_proxy_is_exact_at_the_crossover(scenario, evidence):
-    """−Re L(jω180)·10^(limit/20) − 1 = 10^((limit − GM)/20) − 1."""
-    measured = evidence.analysis.gain_margin.value_db
+    """−Re L(jω180)·10^(limit/20) − 1 = 10^((limit − GM)/20) − 1 at the worst of the three loop points."""
+    measured = GainMarginSpec(limit=6.0).measure(evidence)
     values = proxy_values(GainMarginSpec(limit=6.0), scenario, evidence)
     assert max(values) == pytest.approx(10 ** ((6.0 - measured) / 20) - 1, rel=1e-6)
 

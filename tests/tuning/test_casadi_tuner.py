@@ -141,13 +141,20 @@ def test_monte_carlo_pass_rate_of_the_robust_design():
     result = CasadiTuner().tune(problem)
 
     def sample(rng):
-        return dataclasses.replace(servo, fluid=Fluid(bulk_modulus=rng.uniform(0.8e9, 1.2e9)),
-                                   load=MassLoad(mass=rng.uniform(800.0, 1000.0)))
+        drawn = {"bulk_modulus": rng.uniform(0.8e9, 1.2e9), "mass": rng.uniform(800.0, 1000.0)}
+        return dataclasses.replace(servo, fluid=Fluid(bulk_modulus=drawn["bulk_modulus"]),
+                                   load=MassLoad(mass=drawn["mass"])), drawn
 
     study = monte_carlo(problem, result.values, sample, positions=(0.3, 0.5), draws=12, seed=1)
     assert study.draws == 12
     assert 0 < study.pass_rate < 1  # the design sits on the nominal limit, so draws fall either side
     assert study.worst["gain_margin"] > 1.0
+    assert not study.meets_requirement  # the default requires every draw to pass
+    worst = study.worst_draw
+    assert not worst.passed and any(name.startswith("gain_margin") for name in worst.failed)
+    assert worst.normalized == max(draw.normalized for draw in study.outcomes if not draw.passed)
+    low, high = study.confidence_interval()
+    assert low < study.pass_rate < high
 
 
 def test_tradeoff_front_of_margin_against_loop_gain():
@@ -181,8 +188,9 @@ def test_result_round_trips_through_json(p_design):
     (lambda: GainMarginSpec(limit=-3.0), "limit"),
     (lambda: PhaseMarginSpec(limit=120.0), "limit"),
     (lambda: PID(kp=1.0, bounds={"kp": (2.0, 1.0)}), "bounds"),
-    (lambda: TuningProblem(controller=ServoController(pid=PID(kp=1.0)), scenarios=(Scenario.at(appendix1(), 0.5),),
-                           specs=(GainMarginSpec(limit=6.0),)), "controller"),
+    (lambda: CasadiTuner().tune(TuningProblem(controller=ServoController(pid=PID(kp=1.0)),
+                                              scenarios=(Scenario.at(appendix1(), 0.5),),
+                                              specs=(GainMarginSpec(limit=6.0),))), "controller"),
     (lambda: TuningProblem(controller=dataclasses.replace(P_ONLY, sample_time=0.01),
                            scenarios=(Scenario.at(appendix1(), 0.5),), specs=(BandwidthSpec(limit=400.0),)),
      "Nyquist"),

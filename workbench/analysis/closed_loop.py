@@ -7,8 +7,14 @@ Named loop-breaking points:
 * ``valve_input`` — all loops broken at the valve current: the margins of the servo (the valve
   is the single actuator, so this is the loop every feedback shares);
 * ``position_feedback`` — only the position measurement broken, stabilising feedbacks closed:
-  its ``lim s·L(s)`` is the loop gain ``K_v′`` of Rydberg §7.4 and §7.9.1;
+  its ``lim s·L(s)`` is the loop gain ``K_v′`` of Rydberg §7.4 and §7.9.1, and its margins are
+  the ones the textbook designs the position loop for;
+* each inner feedback by its element's name (``pressure_feedback``, ``velocity_feedback``, …) — only
+  that measurement broken, every other loop closed;
 * the closed loop from ``reference`` (tracking) and from ``load_force`` (stiffness).
+
+A margin holds for the servo only if it holds at every point: a stabilising feedback can leave the
+valve-input loop with 6 dB while the position loop it encloses has much less (or the reverse).
 """
 
 from __future__ import annotations
@@ -19,9 +25,11 @@ from dataclasses import dataclass, replace
 
 import control
 import numpy as np
+from scipy.optimize import minimize_scalar
 
 from workbench.analysis.frequency import (
-    GainMargin, PhaseMargin, bandwidth, continuous_poles_and_zeros, evaluate, gain_margin, phase_margin, sample_time,
+    POINTS_PER_DECADE, GainMargin, PhaseMargin, bandwidth, continuous_poles_and_zeros, evaluate, gain_margin,
+    phase_margin, sample_time,
 )
 from workbench.controllers.blocks import PID
 from workbench.controllers.protocol import Controller
@@ -46,6 +54,31 @@ def siso(system: control.StateSpace, output: str, input: str, sign: float = 1.0)
                       dt=system.dt)
 
 
+VALVE_INPUT = "valve_input"
+POSITION_FEEDBACK = "position_feedback"
+#: a margin spec's ``at`` that certifies every loop-breaking point and keeps the smallest margin
+EVERY = "every"
+
+
+def loop_points(controller: Controller) -> tuple[tuple[str, str], ...]:
+    """(point, measured signal) of every loop-breaking point of ``controller``, the valve input first.
+
+    The valve input breaks every measured signal at once (signal ``""``); the position feedback
+    breaks ``position``; every other measured signal is named by the feedback element that reads it
+    (a :class:`~workbench.controllers.ServoController`'s ``pressure_feedback``, …) or ``<signal>_feedback``.
+    """
+    names = {}
+    for element in getattr(controller, "elements", ()):
+        for signal in element.signals:
+            if signal not in ("reference", "position"):
+                names.setdefault(signal, element.name)
+    measured = [name for name in controller.signals if name != "reference"]
+    points = [(VALVE_INPUT, "")]
+    points += [(POSITION_FEEDBACK if signal == "position" else names.get(signal, f"{signal}_feedback"), signal)
+               for signal in measured]
+    return tuple(points)
+
+
 @dataclass(frozen=True)
 class ClosedLoop:
     """A servo plant and controller connected, with its loop-breaking points.
@@ -62,6 +95,7 @@ class ClosedLoop:
 
     plant: control.StateSpace
     controller: control.StateSpace
+    points: tuple[tuple[str, str], ...] = ((VALVE_INPUT, ""), (POSITION_FEEDBACK, "position"))
 
     @functools.cached_property
     def system(self) -> control.StateSpace:
@@ -79,22 +113,57 @@ class ClosedLoop:
         """``L(s)`` broken at the valve input (the loop of the margins)."""
         return self.broken_at("valve_input")
 
+    @property
+    def point_names(self) -> tuple[str, ...]:
+        """The loop-breaking points of this loop, the valve input first."""
+        return tuple(name for name, _ in self.points)
+
     def broken_at(self, at: str) -> control.StateSpace:
-        """``L(s)`` in the negative-feedback convention, broken at ``valve_input`` or ``position_feedback``.
+        """``L`` in the negative-feedback convention, broken at one of :attr:`point_names`.
 
         ``valve_input`` is the series product −K_m·P_m of the measured channels (reference at zero);
-        ``position_feedback`` closes the other measured feedbacks around the plant first.
+        a measured signal's point closes every other measured feedback around the plant first. With
+        the position as the only measured signal the two points are one loop (the same object).
         """
-        if at == "valve_input":
+        return self._broken(self.signal_of(at))
+
+    def signal_of(self, at: str) -> str:
+        """The measured signal broken at ``at`` (``""`` for the valve input, and for the position feedback
+        when the position is the only measured signal: the same loop)."""
+        signals = dict(self.points)
+        if at not in signals:
+            raise ValueError(f"unknown loop-breaking point {at!r}; this loop has {list(self.point_names)}")
+        measured = [signal for _, signal in self.points if signal]
+        return "" if measured == [signals[at]] else signals[at]
+
+    @functools.cached_property
+    def _loops(self) -> dict:
+        return {}
+
+    def _broken(self, signal: str) -> control.StateSpace:
+        """The loop broken at the measured ``signal`` (``""``: at the valve input), built once."""
+        if signal not in self._loops:
             measured = [name for name in self.controller.input_labels if name != "reference"]
-            return -(self._controller_from(measured) * self._plant_to(measured))
-        if at == "position_feedback":
-            inputs = ["position_measured" if name == "position" else name for name in self.controller.input_labels]
-            controller = _renamed(self.controller, inputs=inputs)
-            loop = control.interconnect([self.plant, controller], inplist=["position_measured"], outlist=["position"],
-                                        inputs=["position_measured"], outputs=["position"], check_unused=False)
-            return siso(loop, "position", "position_measured", sign=-1.0)
-        raise ValueError(f"unknown loop-breaking point {at!r}; use 'valve_input' or 'position_feedback'")
+            if not signal:
+                self._loops[signal] = -(self._controller_from(measured) * self._plant_to(measured))
+            else:
+                self._loops[signal] = -self._through(signal, [name for name in measured if name != signal])
+        return self._loops[signal]
+
+    def _through(self, signal: str, closed: list[str]) -> control.StateSpace:
+        """The map from the controller's ``signal`` input to the plant's ``signal`` output with the
+        ``closed`` measurements fed back (reference at zero): ``P_s·K_s/(1 − Σ K_j·P_j)`` in state space."""
+        plant = self._plant_to([signal] + closed)
+        if np.any(plant.D):
+            raise ValueError("measured signals with direct feed-through from the valve current form an algebraic loop")
+        controller = self._controller_from([signal] + closed)
+        a, b, c = (np.asarray(m, dtype=float) for m in (plant.A, plant.B, plant.C))
+        ac, bc, cc, dc = (np.asarray(m, dtype=float) for m in (controller.A, controller.B, controller.C, controller.D))
+        c_signal, c_closed = c[:1], c[1:]
+        a_loop = np.block([[a + b @ dc[:, 1:] @ c_closed, b @ cc], [bc[:, 1:] @ c_closed, ac]])
+        b_loop = np.vstack([b @ dc[:, :1], bc[:, :1]])
+        c_loop = np.hstack([c_signal, np.zeros((1, ac.shape[0]))])
+        return control.ss(a_loop, b_loop, c_loop, np.zeros((1, 1)), dt=self.plant.dt)
 
     def _plant_to(self, outputs: list[str]) -> control.StateSpace:
         """The plant from the valve current to ``outputs``."""
@@ -124,7 +193,7 @@ def connect(plant: control.StateSpace, controller: Controller) -> ClosedLoop:
         plant = _renamed(control.sample_system(plant, controller.sample_time, method="zoh"), *labels)
     if "load_force" not in plant.input_labels:
         plant = _with_force_input(plant)
-    return ClosedLoop(plant=plant, controller=controller.to_statespace())
+    return ClosedLoop(plant=plant, controller=controller.to_statespace(), points=loop_points(controller))
 
 
 def _with_force_input(plant: control.StateSpace) -> control.StateSpace:
@@ -133,6 +202,15 @@ def _with_force_input(plant: control.StateSpace) -> control.StateSpace:
     d = np.hstack([plant.D, np.zeros((plant.noutputs, 1))])
     return control.ss(plant.A, b, plant.C, d, dt=plant.dt, inputs=list(plant.input_labels) + ["load_force"],
                       outputs=list(plant.output_labels), states=list(plant.state_labels) or None)
+
+
+@dataclass(frozen=True)
+class LoopMargins:
+    """Gain and phase margin of the loop broken at one point."""
+
+    point: str
+    gain: GainMargin
+    phase: PhaseMargin
 
 
 class LoopAnalysis:
@@ -146,7 +224,7 @@ class LoopAnalysis:
     K_v : float
         ``lim s·L(s)`` with ``L`` broken at the position feedback, 1/s (K_v′ with stabilising feedbacks).
     gain_margin, phase_margin : GainMargin, PhaseMargin
-        At the valve input.
+        At the valve input; :meth:`margins` gives them at every point of :attr:`loop_points`.
     bandwidth : float
         −3 dB bandwidth of position/reference, rad/s.
     static_stiffness : float
@@ -169,15 +247,37 @@ class LoopAnalysis:
 
     @functools.cached_property
     def gain_margin(self) -> GainMargin:
-        return gain_margin(self.loop.open_loop)
+        return self.margins(VALVE_INPUT).gain
 
     @functools.cached_property
     def phase_margin(self) -> PhaseMargin:
-        return phase_margin(self.loop.open_loop)
+        return self.margins(VALVE_INPUT).phase
+
+    @property
+    def loop_points(self) -> tuple[str, ...]:
+        """The loop-breaking points, the valve input first."""
+        return self.loop.point_names
+
+    def margins(self, at: str) -> LoopMargins:
+        """Gain and phase margin with the loop broken at ``at`` (one of :attr:`loop_points`)."""
+        if at not in self._margins:
+            loop = self.loop.broken_at(at)
+            self._margins[at] = LoopMargins(at, gain_margin(loop), phase_margin(loop))
+        return self._margins[at]
+
+    @functools.cached_property
+    def _margins(self) -> dict:
+        return {}
 
     @functools.cached_property
     def bandwidth(self) -> float:
         return bandwidth(self.loop.channel("position", "reference"))
+
+    @functools.cached_property
+    def feedback_bandwidth(self) -> float:
+        """−3 dB bandwidth of the complementary sensitivity ``L/(1 + L)`` of the loop broken at the position
+        feedback (inner feedbacks closed, feed-forward and set-point weights excluded), rad/s."""
+        return bandwidth(control.feedback(self.loop.broken_at(POSITION_FEEDBACK), 1))
 
     @functools.cached_property
     def static_stiffness(self) -> float:
@@ -196,6 +296,11 @@ class LoopAnalysis:
     def dynamic_stiffness(self, omega) -> np.ndarray:
         """|ΔF_L/ΔXp|(jω) with the loop closed, N/m."""
         return 1.0 / np.abs(evaluate(self.loop.channel("position", "load_force"), omega))
+
+    def minimum_stiffness(self, low: float, high: float) -> tuple[float, float]:
+        """(min |ΔF_L/ΔXp|(jω) over ``low ≤ ω ≤ high``, the ω where it is smallest), N/m and rad/s; ``low = 0``
+        includes the static value."""
+        return minimum_stiffness(self.loop.channel("position", "load_force"), low, high)
 
     def load_error(self, load_force: float) -> float:
         """Static position error caused by a load-force step, m."""
@@ -241,6 +346,32 @@ def static_stiffness(compliance: control.StateSpace) -> float:
     if lower < low / 5 or gain == 0:
         return math.inf
     return -1.0 / gain
+
+
+def minimum_stiffness(compliance: control.StateSpace, low: float, high: float) -> tuple[float, float]:
+    """(min over ``low ≤ ω ≤ high`` of ``1/|G(jω)|`` for the compliance ``G = Xp/F_L``, its ω), N/m and rad/s.
+
+    The largest compliance is bracketed on a dense log grid (with ``low = 0`` from far below every pole
+    and zero, the static value included) and refined by a bounded scalar search.
+    """
+    if not np.any(compliance.B) and not np.any(compliance.D):
+        return math.inf, math.nan
+    bottom = low if low > 0 else min(high, _far_below(compliance)[0] * 1e5)
+    count = max(2, int(math.ceil(math.log10(high / bottom) * POINTS_PER_DECADE)) + 1) if high > bottom else 1
+    grid = np.logspace(math.log10(bottom), math.log10(high), count)
+    magnitudes = np.abs(evaluate(compliance, grid))
+    k = int(np.argmax(magnitudes))
+    worst, omega = float(magnitudes[k]), float(grid[k])
+    if 0 < k < grid.size - 1:
+        result = minimize_scalar(lambda w: -abs(evaluate(compliance, w)[0]), bounds=(grid[k - 1], grid[k + 1]),
+                                 method="bounded", options={"xatol": 1e-10 * grid[k]})
+        if -result.fun > worst:
+            worst, omega = float(-result.fun), float(result.x)
+    if low == 0:
+        static = static_stiffness(compliance)
+        if 1.0 / static >= worst:
+            return static, 0.0
+    return (1.0 / worst if worst > 0 else math.inf), omega
 
 
 def stabilised_mode(servo: ValveControlledServo, controller: ServoController, point: OperatingPoint) -> tuple[float, float]:

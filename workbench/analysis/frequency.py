@@ -19,24 +19,62 @@ POINTS_PER_DECADE = 200
 
 
 @dataclass(frozen=True)
-class GainMargin:
-    """Gain (amplitude) margin Am of a loop.
+class PhaseCrossover:
+    """A crossing of the negative real axis by L: ∠L(jω180) = −180° (mod 360°).
 
     Attributes
     ----------
     value_db : float
-        Am = −20·log10|L(jω180)| in dB (``inf`` if the phase never reaches −180°).
+        −20·log10|L(jω180)|, dB: the gain change that takes this crossing to −1 (positive: an
+        increase, |L| < 1; negative: a reduction, |L| > 1).
     frequency : float
-        Phase-crossover frequency ω180 in rad/s (``nan`` if none).
+        ω180, rad/s (0 or π/Ts at the ends of the frequency axis).
     """
 
     value_db: float
     frequency: float
 
+
+@dataclass(frozen=True)
+class GainMargin:
+    """Gain (amplitude) margins of a loop: how far its gain may be raised, and lowered, before instability.
+
+    The closed loop of ``k·L`` can change stability only where ``k·L(jω)`` passes through −1, that is
+    at a phase crossover ω180 with ``k = 1/|L(jω180)|`` (Nyquist criterion; Rydberg eq. 4-25 for the
+    upward margin). Crossovers with |L| < 1 bound the increase; those with |L| > 1 — a conditionally
+    stable loop, stabilised only above some gain, e.g. around an open-loop unstable plant — bound the
+    reduction. For a stable closed loop, ``k·L`` is stable for every
+    ``10^(−reduction_db/20) < k < 10^(value_db/20)``. In an unstable closed loop every crossover
+    bounds the increase, so ``value_db`` is negative there (:func:`gain_margin`).
+
+    Attributes
+    ----------
+    value_db : float
+        Upward margin Am = min over crossovers with |L| ≤ 1 of −20·log10|L(jω180)|, dB ≥ 0 (``inf`` if
+        there is none); of an unstable closed loop, min over every crossover (negative if one has |L| > 1).
+    frequency : float
+        Its phase-crossover frequency ω180, rad/s (``nan`` if none).
+    reduction_db : float
+        Gain-reduction margin: min over crossovers with |L| ≥ 1 of 20·log10|L(jω180)|, dB ≥ 0 (``inf``
+        if there is none).
+    reduction_frequency : float
+        Its phase-crossover frequency, rad/s (``nan`` if none).
+    """
+
+    value_db: float
+    frequency: float
+    reduction_db: float = math.inf
+    reduction_frequency: float = math.nan
+
     @property
     def value(self) -> float:
-        """The margin as a gain factor."""
+        """The upward margin as a gain factor."""
         return 10 ** (self.value_db / 20)
+
+    @property
+    def worst_db(self) -> float:
+        """The smaller of the upward and the reduction margin, dB."""
+        return min(self.value_db, self.reduction_db)
 
 
 @dataclass(frozen=True)
@@ -57,12 +95,26 @@ def evaluate(system: control.StateSpace, omega: np.ndarray | float) -> np.ndarra
     a, b, c, d = (np.asarray(m, dtype=float) for m in (system.A, system.B, system.C, system.D))
     omega = np.atleast_1d(np.asarray(omega, dtype=float))
     dt = sample_time(system)
-    points = np.exp(1j * omega * dt) if dt else 1j * omega
+    points = unit_circle(omega, dt) if dt else 1j * omega
     if not a.size:
         return np.full(omega.shape, d[0, 0], dtype=complex)
     matrices = points[:, None, None] * np.eye(a.shape[0]) - a  # one batched solve for all frequencies
     solutions = np.linalg.solve(matrices, np.broadcast_to(b.astype(complex), (points.size,) + b.shape))
     return (c @ solutions)[:, 0, 0] + d[0, 0]
+
+
+def unit_circle(omega: np.ndarray, dt: float) -> np.ndarray:
+    """``z = exp(jω·Ts)``, exactly −1 at the Nyquist frequency ω = π/Ts (where L is real for a real system)."""
+    angle = omega * dt
+    points = np.exp(1j * angle)
+    points[np.abs(angle - math.pi) <= 4 * np.finfo(float).eps * math.pi] = -1.0
+    return points
+
+
+def nyquist_frequency(system: control.StateSpace) -> float:
+    """π/Ts of a sampled system, rad/s (``inf`` for a continuous one)."""
+    dt = sample_time(system)
+    return math.pi / dt if dt else math.inf
 
 
 def to_continuous(system: control.StateSpace, roots: np.ndarray) -> np.ndarray:
@@ -84,16 +136,20 @@ ORIGIN_CROSSING_DB = 200.0
 
 
 def frequency_grid(system: control.StateSpace, low: float | None = None, high: float | None = None) -> np.ndarray:
-    """Log grid covering every pole and zero of ``system`` by three decades either side (up to Nyquist if sampled)."""
+    """Log grid covering every pole and zero of ``system`` by three decades either side; a sampled system's
+    ends exactly at the Nyquist frequency π/Ts (the end of its frequency axis)."""
     magnitudes = np.abs(continuous_poles_and_zeros(system))
     magnitudes = magnitudes[np.isfinite(magnitudes) & (magnitudes > 1e-9)]
     if magnitudes.size == 0:
         magnitudes = np.array([1.0])
     dt = sample_time(system)
     low = low or magnitudes.min() * 1e-3
-    high = high or (magnitudes.max() * 1e3 if not dt else math.pi / dt * (1 - 1e-9))
-    count = int(math.ceil(math.log10(high / low) * POINTS_PER_DECADE)) + 1
-    return np.logspace(math.log10(low), math.log10(high), count)
+    high = high or (magnitudes.max() * 1e3 if not dt else math.pi / dt)
+    count = math.ceil(math.log10(high / low) * POINTS_PER_DECADE) + 1
+    grid = np.logspace(math.log10(low), math.log10(high), count)
+    if dt:
+        grid[-1] = high  # exactly: logspace rounds it
+    return grid
 
 
 def refined_roots(function, grid: np.ndarray, values: np.ndarray) -> list[float]:
@@ -115,25 +171,52 @@ def sampled_response(loop: control.StateSpace) -> tuple[np.ndarray, np.ndarray]:
 
 
 def real_axis_crossings(loop: control.StateSpace) -> list[float]:
-    """Every frequency where Im L(jω) = 0 (either side of the origin), rad/s."""
+    """Every frequency ω > 0 where Im L(jω) = 0 (either side of the origin), rad/s.
+
+    The sign changes of Im L on :func:`frequency_grid`, refined, and for a sampled loop the Nyquist
+    frequency π/Ts itself: there ``z = −1`` and L is real whatever the sign of Im L below it, so no
+    sign change need show it.
+    """
     grid, response = sampled_response(loop)
-    return refined_roots(lambda w: evaluate(loop, w)[0].imag, grid, response.imag)
+    nyquist = nyquist_frequency(loop)
+    inside = grid < nyquist
+    roots = refined_roots(lambda w: evaluate(loop, w)[0].imag, grid[inside], response.imag[inside])
+    if math.isfinite(nyquist) and np.isfinite(response[-1]):
+        roots.append(nyquist)
+    return roots
+
+
+def _static_value(loop: control.StateSpace) -> complex | None:
+    """``L(0)`` (``s = 0``, or ``z = 1`` if sampled), real for a real system; ``None`` when L has a pole at
+    the origin: the solve fails, or its value disagrees by more than 10 % with L at the grid's lowest
+    frequency (three decades below every non-zero pole and zero, where a finite L(0) is matched to about
+    0.1 % per pole)."""
+    try:
+        value = evaluate(loop, 0.0)[0]
+    except np.linalg.LinAlgError:
+        return None
+    probe = evaluate(loop, frequency_grid(loop)[0])[0]
+    if not np.isfinite(value) or abs(probe - value) > 0.1 * abs(value):
+        return None
+    return complex(value.real, 0.0)
 
 
 @functools.lru_cache(maxsize=64)
-def phase_crossovers(loop: control.StateSpace) -> tuple[GainMargin, ...]:
-    """The margin at every phase crossover (∠L = −180° mod 360°).
+def phase_crossovers(loop: control.StateSpace) -> tuple[PhaseCrossover, ...]:
+    """Every phase crossover (∠L = −180° mod 360°): a crossing of the real axis with Re L < 0.
 
-    A sign change of Im L where the locus passes through the origin (an imaginary-axis zero of L, as
-    acceleration feedback places, |L| below ``10^(−ORIGIN_CROSSING_DB/20)``) is no crossover: no finite
-    gain takes it to −1, so it sets no margin.
+    The ends of the frequency axis count where L is finite and real there: ω = 0 (a type-0 loop with a
+    negative DC gain, as an open-loop unstable plant stabilised by feedback has) and, for a sampled
+    loop, ω = π/Ts. A sign change of Im L where the locus passes through the origin (an imaginary-axis
+    zero of L, as acceleration feedback places, |L| below ``10^(−ORIGIN_CROSSING_DB/20)``) is no
+    crossover: no finite gain takes it to −1, so it sets no margin.
     """
-    margins = []
-    for w in real_axis_crossings(loop):
-        value = evaluate(loop, w)[0]
-        if value.real < 0 and -20 * math.log10(abs(value)) < ORIGIN_CROSSING_DB:
-            margins.append(GainMargin(-20 * math.log10(abs(value)), w))
-    return tuple(margins)
+    values = [(w, evaluate(loop, w)[0]) for w in real_axis_crossings(loop)]
+    static = _static_value(loop)
+    if static is not None:
+        values.insert(0, (0.0, static))
+    return tuple(PhaseCrossover(-20 * math.log10(abs(value)), w) for w, value in values
+                 if value.real < 0 and -20 * math.log10(abs(value)) < ORIGIN_CROSSING_DB)
 
 
 @functools.lru_cache(maxsize=64)
@@ -147,10 +230,42 @@ def gain_crossovers(loop: control.StateSpace) -> tuple[PhaseMargin, ...]:
     return tuple(margins)
 
 
+#: a phase crossover this close to |L| = 1 is on the stability boundary: both margins are 0 there, dB
+BOUNDARY_DB = 1e-9
+
+
+@functools.lru_cache(maxsize=64)
+def closes_stably(loop: control.StateSpace) -> bool:
+    """True if the unity negative feedback of ``loop`` is stable (poles in the open left half-plane, inside the
+    unit circle if sampled)."""
+    a, b, c, d = (np.asarray(m, dtype=float) for m in (loop.A, loop.B, loop.C, loop.D))
+    if not a.size:
+        return True
+    poles = np.linalg.eigvals(a - b @ c / (1.0 + d[0, 0]))
+    return bool(np.all(np.abs(poles) < 1.0)) if sample_time(loop) else bool(np.all(poles.real < 0))
+
+
+def lowers_gain(loop: control.StateSpace, crossover: PhaseCrossover) -> bool:
+    """True if ``crossover`` bounds a gain reduction: |L| > 1 there and the loop closes stably. In an unstable
+    closed loop every crossover counts upward, so its margin is negative where |L| > 1 (the classic reading)."""
+    return crossover.value_db < 0 and closes_stably(loop)
+
+
 def gain_margin(loop: control.StateSpace) -> GainMargin:
-    """Smallest gain margin over all phase crossovers (∠L = −180° mod 360°) of the loop."""
-    margins = phase_crossovers(loop)
-    return min(margins, key=lambda m: m.value_db) if margins else GainMargin(math.inf, math.nan)
+    """Upward and gain-reduction margin over every phase crossover of the loop (see :class:`GainMargin`).
+
+    For a stable closed loop both are ≥ 0 dB; for an unstable one every crossover bounds the increase and the
+    upward margin is negative where a crossover has |L| > 1, so no margin of an unstable loop reads as met.
+    """
+    crossovers = phase_crossovers(loop)
+    stable = closes_stably(loop)
+    upward = [c for c in crossovers if not stable or c.value_db > -BOUNDARY_DB]
+    downward = [c for c in crossovers if stable and c.value_db < BOUNDARY_DB]
+    up = min(upward, key=lambda c: c.value_db, default=None)
+    down = max(downward, key=lambda c: c.value_db, default=None)
+    return GainMargin((max(up.value_db, 0.0) if stable else up.value_db) if up else math.inf,
+                      up.frequency if up else math.nan,
+                      max(-down.value_db, 0.0) if down else math.inf, down.frequency if down else math.nan)
 
 
 def phase_margin(loop: control.StateSpace) -> PhaseMargin:
@@ -160,7 +275,8 @@ def phase_margin(loop: control.StateSpace) -> PhaseMargin:
 
 
 def peak(system: control.StateSpace, function=abs) -> tuple[float, float]:
-    """(max over ω of ``function(G(jω))``, ω) over the whole axis: dense grid, then a bounded refinement."""
+    """(max over ω of ``function(G(jω))``, ω) over the whole axis (up to π/Ts if sampled, where the grid ends
+    exactly): dense grid, then a bounded refinement."""
     grid, response = sampled_response(system)
     values = np.array([function(v) for v in response])
     k = int(np.argmax(values))
@@ -172,14 +288,19 @@ def peak(system: control.StateSpace, function=abs) -> tuple[float, float]:
 
 
 def bandwidth(closed_loop: control.StateSpace, drop_db: float = 3.0) -> float:
-    """Lowest frequency (rad/s) where |T(jω)| falls ``drop_db`` below its DC value |T(0)|."""
+    """Lowest frequency (rad/s) where |T(jω)| falls ``drop_db`` below its DC value |T(0)|.
+
+    A continuous system that never falls that far has ``inf``. A sampled one whose |T| stays above the
+    level up to the Nyquist frequency has the bandwidth π/Ts: at least that, and the frequency axis of a
+    sampled system ends there (above it the response repeats), so no higher value is measurable.
+    """
     grid = frequency_grid(closed_loop)
     reference = abs(evaluate(closed_loop, grid[0] * 1e-3)[0])
     level = reference * 10 ** (-drop_db / 20)
     values = np.abs(evaluate(closed_loop, grid)) - level
     below = np.nonzero(values < 0)[0]
     if below.size == 0:
-        return math.inf
+        return nyquist_frequency(closed_loop)
     k = below[0]
     if k == 0:
         return grid[0]

@@ -15,6 +15,8 @@ per sample for a sampled one.
 
 from __future__ import annotations
 
+import contextlib
+import re
 from dataclasses import dataclass
 
 import casadi as ca
@@ -22,7 +24,7 @@ import numpy as np
 
 from workbench.analysis.references import Constant, Profile
 from workbench.controllers.protocol import Controller
-from workbench.errors import ParameterError
+from workbench.errors import ParameterError, SolverError
 from workbench.plants.base import OperatingPoint
 from workbench.plants.servo import ValveControlledServo
 from workbench.plants.validation import require_current_input, require_positive
@@ -171,13 +173,40 @@ def simulate(
     plant_rate = servo.function(x, ca.vertcat(current, force))[0] / scale
     options = cvodes_options(rtol, atol)
     start = start_state(servo, controller, initial, reference, load_force)
-    if controller.sampled:
-        trajectory, times = _rollout_sampled(servo, controller, reference, load_force, duration, start, options)
-    else:
-        dae = {"t": t, "x": ca.vertcat(xs, xc), "ode": ca.vertcat(plant_rate, controller_next)}
-        trajectory, times = _integrate_continuous(dae, reference, load_force, duration, start, options,
-                                                  output_interval or duration / 1000)
-    return _response(servo, controller, reference, load_force, times, trajectory)
+    unit = getattr(getattr(servo, "actuator", None), "position_unit", "")
+    with solver_errors(f"the nonlinear simulation from x = {float(initial.state[0]):g}{f' {unit}' if unit else ''} "
+                       f"over {duration:g} s"):
+        if controller.sampled:
+            trajectory, times = _rollout_sampled(servo, controller, reference, load_force, duration, start, options)
+        else:
+            dae = {"t": t, "x": ca.vertcat(xs, xc), "ode": ca.vertcat(plant_rate, controller_next)}
+            trajectory, times = _integrate_continuous(dae, reference, load_force, duration, start, options,
+                                                      output_interval or duration / 1000)
+        return _response(servo, controller, reference, load_force, times, trajectory)
+
+
+#: what a CVODES return flag means for a closed-loop run
+_CVODES_FLAGS = {
+    "CV_TOO_MUCH_WORK": "more internal steps than max_num_steps in one output interval: the closed loop is too stiff "
+                        "or too fast for its duration (check ωh, the valve bandwidth and the gains)",
+    "CV_CONV_FAILURE": "the corrector failed to converge repeatedly: the state left the plant's valid region (a "
+                       "pressure beyond the supply, an empty chamber)",
+    "CV_ERR_FAILURE": "the error test failed repeatedly: the solution is not smooth enough to follow (check the gains "
+                      "and the current limits)",
+    "CV_TOO_CLOSE": "the output interval is too short for CVODES",
+}
+
+
+@contextlib.contextmanager
+def solver_errors(run: str):
+    """Raise :class:`~workbench.errors.SolverError` naming ``run`` and CVODES' status for a CasADi solver failure
+    inside the block (CasADi raises RuntimeError; its text names the flag)."""
+    try:
+        yield
+    except RuntimeError as error:
+        flag = re.search(r'returned "(\w+)"', str(error))
+        status = flag.group(1) if flag else "failed"
+        raise SolverError(f"{run}: CVODES {status}: {_CVODES_FLAGS.get(status, str(error).splitlines()[-1])}") from error
 
 
 def start_point(owner: str, servo: ValveControlledServo, reference: Profile, load_force: Profile, duration: float,
@@ -226,17 +255,33 @@ def integrate_ode(x: ca.SX, ode: ca.SX, x0: np.ndarray, times: np.ndarray, rtol:
     open-loop runs of the examples, with the inputs held inside ``ode``."""
     flow = ca.integrator("flow", "cvodes", {"x": x, "ode": ode}, 0.0, np.asarray(times)[1:],
                          {**cvodes_options(rtol, atol), "max_num_steps": 1_000_000})
-    return np.hstack([np.asarray(x0, dtype=float)[:, None], np.asarray(flow(x0=x0)["xf"])])
+    with solver_errors(f"the open-loop run over {float(np.asarray(times)[-1]):g} s"):
+        return np.hstack([np.asarray(x0, dtype=float)[:, None], np.asarray(flow(x0=x0)["xf"])])
 
 
 def cvodes_options(rtol: float, atol: float) -> dict:
-    """CVODES settings of the closed-loop simulators (``atol`` on the scaled states)."""
-    return {"abstol": atol, "reltol": rtol, "max_num_steps": 100000}
+    """CVODES settings of the closed-loop simulators (``atol`` on the scaled states): the work per output interval
+    is bounded by ``max_num_steps``, and SUNDIALS' own warnings are not printed (a failure raises instead)."""
+    return {"abstol": atol, "reltol": rtol, "max_num_steps": 100000, "disable_internal_warnings": True}
+
+
+#: the most samples one sampled run may have (a sampled rollout is one CasADi mapaccum over them)
+MAX_SAMPLES = 1_000_000
 
 
 def sample_times(duration: float, step: float) -> np.ndarray:
-    """The sample instants 0, Ts, … of a sampled run of ``duration`` s (the last one at or just before it)."""
-    return np.arange(int(np.floor(duration / step + 1e-9)) + 1) * step
+    """The sample instants 0, Ts, … of a sampled run of ``duration`` s (the last one at or just before it).
+
+    Raises
+    ------
+    ParameterError
+        More than :data:`MAX_SAMPLES` samples.
+    """
+    count = int(np.floor(duration / step + 1e-9))
+    if not count <= MAX_SAMPLES:
+        raise ParameterError("duration", duration, f"at most {MAX_SAMPLES} samples of {step:g} s "
+                             f"({MAX_SAMPLES * step:g} s)", "sampled simulation")
+    return np.arange(count + 1) * step
 
 
 def hold_integrator(servo: ValveControlledServo, step: float, options: dict) -> ca.Function:

@@ -92,7 +92,9 @@ def bode_figure(bode: Mapping, scenario_bode: Sequence[Mapping] = ()) -> Figure:
                            label=str(scenario["name"]).replace("$", r"\$"))  # a name is text, never mathtext
         phase.semilogx(omega, _array(scenario["phase_deg"]), lw=0.9, alpha=0.6)
     omega = _array(bode["omega_rad_s"])
-    magnitude.semilogx(omega, _array(bode["magnitude_db"]), color="black", lw=1.6, label="nominal")
+    shown = ", ".join(str(bode[key]) for key in ("scenario", "point") if bode.get(key)) or "design"
+    magnitude.semilogx(omega, _array(bode["magnitude_db"]), color="black", lw=1.6,
+                       label=shown.replace("$", r"\$").replace("_", " "))
     phase.semilogx(omega, _array(bode["phase_deg"]), color="black", lw=1.6)
     magnitude.axhline(0.0, color="grey", lw=0.8, ls=":")
     phase.axhline(-180.0, color="grey", lw=0.8, ls=":")
@@ -288,6 +290,12 @@ def frequency_response_figure(responses: Sequence[tuple[str, Sequence[float], Se
                          "angular frequency ω [rad/s]", log_x=True)
 
 
+def _loop_shown(bode: Mapping) -> str:
+    """Where the plotted loop is broken and in which scenario, e.g. "broken at position_feedback, x = 0.5 m"."""
+    point = bode.get("point", "valve_input")
+    return f"broken at {point}" + (f", {bode['scenario']}" if bode.get("scenario") else "")
+
+
 def report_figures(results: Mapping) -> list[tuple[str, Figure]]:
     """The figures a report shows, as ``(caption, figure)``; a missing or empty series is left out.
 
@@ -301,10 +309,12 @@ def report_figures(results: Mapping) -> list[tuple[str, Figure]]:
     figures = []
     if has_series(series, "bode"):
         scenarios = series.get("scenario_bode") or ()
-        caption = "Bode diagram of the open loop" + (" with the scenario loops overlaid" if scenarios else "")
+        where = _loop_shown(series["bode"])
+        caption = f"Bode diagram of the loop {where}" + (" with the scenario loops overlaid" if scenarios else "")
         figures.append((caption, bode_figure(series["bode"], scenarios)))
     if has_series(series, "nyquist"):
-        figures.append(("Nyquist diagram", nyquist_figure(series["nyquist"], results["loop"]["gain_margin_db"])))
+        figures.append((f"Nyquist diagram of the loop {_loop_shown(series.get('bode', {}))}",
+                        nyquist_figure(series["nyquist"], series.get("bode", results["loop"])["gain_margin_db"])))
     if has_series(series, "step"):
         figures.append(("Step response", step_figure(series["step"])))
     if has_series(series, "stiffness"):

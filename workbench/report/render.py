@@ -8,9 +8,10 @@ from __future__ import annotations
 
 import json
 import os
+import uuid
+from collections.abc import Mapping
 from importlib.resources import files
 from pathlib import Path
-from typing import Mapping
 
 import jinja2
 from markupsafe import Markup
@@ -18,6 +19,7 @@ from markupsafe import Markup
 from workbench.errors import ResultsError
 from workbench.files import write_atomic
 from workbench.report.figures import comparison_figures, figure_svg, report_figures
+from workbench.report.folder import replace_folder
 from workbench.report.formatting import format_percent, format_unit, format_value
 
 SCHEMA = "workbench.results/1"
@@ -38,8 +40,14 @@ QUANTITIES = {
     "gain_margin_frequency_rad_s": ("phase crossover ω_180", "rad/s"),
     "phase_margin_deg": ("phase margin φ_m", "deg"),
     "phase_margin_frequency_rad_s": ("gain crossover ω_c", "rad/s"),
-    "bandwidth_rad_s": ("bandwidth ω_b", "rad/s"),
+    "gain_margin_at": ("gain margin smallest at", ""),
+    "phase_margin_at": ("phase margin smallest at", ""),
+    "bandwidth_rad_s": ("bandwidth ω_b, reference to position (feed-forward included)", "rad/s"),
+    "feedback_bandwidth_rad_s": ("bandwidth of the feedback loop L/(1 + L)", "rad/s"),
     "static_stiffness_N_per_m": ("static stiffness", "N/m"),
+    "low_frequency_stiffness_N_per_m": ("stiffness at the lowest frequency", "N/m"),
+    "low_frequency_rad_s": ("lowest frequency", "rad/s"),
+    "scenario": ("scenario", ""),
     "stable": ("closed loop stable", ""),
     "position": ("position x_p", "m"),
     "omega_h": ("hydraulic resonance ω_h", "rad/s"),
@@ -145,17 +153,21 @@ def render_html(results: Mapping) -> str:
 def write_report(results: Mapping, directory: str | os.PathLike, with_results: bool = False) -> Path:
     """Write ``index.html`` of ``results`` (and, ``with_results``, ``results.json``) into ``directory`` atomically.
 
-    The page is rendered first (bad results write nothing), then written by
-    :func:`workbench.files.write_atomic`: a temporary file in ``directory``, fsync, ``os.replace``.
-    A reader sees the old page or the new one, never a partial file, and an interrupted write
-    leaves no temporary file behind.
+    The page is rendered first (bad results write nothing). The page alone is written by
+    :func:`workbench.files.write_atomic` (a temporary file in ``directory``, fsync, ``os.replace``):
+    a reader sees the old page or the new one. With ``results.json`` the pair is replaced as one
+    unit by :func:`workbench.report.folder.replace_folder` (a staging folder swapped in by
+    ``renameat2(RENAME_EXCHANGE)``): a kill at any moment leaves the old pair or the new pair, never
+    a mix. Both files then carry the same ``provenance.run_id`` (kept if the results have one, else
+    a new random one). An interrupted write leaves no temporary file behind.
 
     Parameters
     ----------
     results : mapping
         A results dictionary (see :func:`render_html`).
     directory : str or path-like
-        Report directory, created with its parents if needed.
+        Report directory, created with its parents if needed; with ``results.json`` it may hold
+        nothing else (:func:`workbench.report.folder.check_output_folder`).
     with_results : bool
         Write ``results.json`` beside the page (after rendering, so bad results write neither).
 
@@ -164,7 +176,10 @@ def write_report(results: Mapping, directory: str | os.PathLike, with_results: b
     pathlib.Path
         The path of ``index.html``.
     """
-    page = render_html(results)
-    if with_results:
-        write_atomic(Path(directory) / "results.json", json.dumps(results, indent=1, ensure_ascii=False))
-    return write_atomic(Path(directory) / "index.html", page)
+    if not with_results:
+        return write_atomic(Path(directory) / "index.html", render_html(results))
+    _check(results)
+    provenance = {**results["provenance"], "run_id": results["provenance"].get("run_id") or uuid.uuid4().hex}
+    results = {**results, "provenance": provenance}
+    files = {"index.html": render_html(results), "results.json": json.dumps(results, indent=1, ensure_ascii=False)}
+    return replace_folder(directory, files) / "index.html"

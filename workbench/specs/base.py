@@ -57,7 +57,8 @@ class Proxy:
 
 @dataclass(frozen=True)
 class Verdict:
-    """A spec's certified result for one scenario."""
+    """A spec's certified result for one scenario; ``at`` says where it was measured (the loop-breaking point of
+    a margin, the frequency of a stiffness), empty where that is implied by the kind."""
 
     kind: str
     value: float
@@ -67,6 +68,7 @@ class Verdict:
     passed: bool
     normalized: float
     scenario: str = ""
+    at: str = ""
 
 
 @dataclass(frozen=True, kw_only=True)
@@ -100,6 +102,11 @@ class Spec:
         """The physical value from the certified evidence."""
         raise NotImplementedError
 
+    def measure_at(self, evidence: Evidence) -> tuple[float, str]:
+        """The value and where it was measured (see :attr:`Verdict.at`); specs checked at several places
+        return the worst."""
+        return self.measure(evidence), ""
+
     def normalized(self, value: float) -> float:
         """≤ 1 when met: ``limit/value`` for a minimum, ``value/limit`` for a maximum."""
         if self.sense == "min":
@@ -109,10 +116,11 @@ class Spec:
         return value / self.limit if math.isfinite(value) else math.inf
 
     def verdict(self, evidence: Evidence, scenario: str = "") -> Verdict:
-        value = float(self.measure(evidence))
+        value, at = self.measure_at(evidence)
+        value = float(value)
         normalized = self.normalized(value)
         return Verdict(self.kind, value, self.limit, self.unit, self.hard,
-                       bool(normalized <= 1 + TOLERANCE), normalized, scenario)
+                       bool(normalized <= 1 + TOLERANCE), normalized, scenario, at)
 
     def proxy(self, loop, evidence: Evidence) -> Proxy | None:
         """Smooth constraints for the tuner (``None``: certified only, no proxy)."""

@@ -30,7 +30,9 @@ def margin_limited_factor(loop: control.StateSpace, gain_margin_db: float | None
 
     A grid point ω_i is a gain crossover of ``k·L`` at ``k = 1/|L(jω_i)|``; where its phase margin
     ``180° − |∠L(jω_i)|`` is below the limit, that ``k`` must not be reached, so the bound is the
-    smallest such ``1/|L|``. The gain margin scales exactly: ``k ≤ 10^((A_m − limit)/20)``.
+    smallest such ``1/|L|``. The gain margin scales exactly: ``k ≤ 10^((A_m − limit)/20)`` with A_m the
+    upward margin (raising k only widens a gain-reduction margin). A sampled loop's response is taken up
+    to π/Ts, where its grid ends, so a crossover at the Nyquist frequency bounds k like any other.
 
     Examples
     --------

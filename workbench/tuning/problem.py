@@ -63,7 +63,8 @@ class Scenario:
     def at(cls, servo: ValveControlledServo, position: float, load_force: float = 0.0, name: str | None = None,
            step: float = 1e-3, duration: float = 1.0) -> "Scenario":
         """The servo at rest at ``position`` holding ``load_force``."""
-        return cls(name=name or f"x = {position:g} m", servo=servo,
+        label = f"x = {position:g} m" + (f", F_L = {load_force:g} N" if load_force else "")
+        return cls(name=name or label, servo=servo,
                    point=servo.operating_point(position=position, load_force=load_force), step=step,
                    duration=duration)
 
@@ -148,9 +149,6 @@ class TuningProblem:
 
     def __post_init__(self) -> None:
         owner = "TuningProblem"
-        if not any(p.tunable for p in self.controller.parameters):
-            raise ParameterError("controller", type(self.controller).__name__,
-                                 "a controller with at least one tunable parameter (give bounds)", owner)
         if not self.scenarios:
             raise ParameterError("scenarios", (), "at least one scenario", owner)
         if len({s.name for s in self.scenarios}) != len(self.scenarios):
@@ -212,9 +210,18 @@ class TuningResult:
         Specs whose proxy was active at the solution: within 5 % of its limit (normalized,
         :data:`~workbench.tuning.casadi_tuner.ACTIVE_TOLERANCE`).
     conflicting : tuple of str
-        For an infeasible problem: the hard specs that could not all be met together.
+        For an infeasible problem: the hard specs that could not all be met together (``kind @ scenario``):
+        those the compromise violates, then the margin specs in :attr:`limited_by`.
     retries : int
         Certificate-driven re-solves (tightened proxies, refined frequencies).
+    stable_compromise : bool
+        The design's certificate shows closed-loop stability and every hard stability-margin spec met in
+        every scenario. False only for an infeasible problem where no certified design kept them: the values
+        are then the least-violating design's.
+    limited_by : tuple of str
+        For an infeasible problem's stable compromise: what holds it at the edge, the hard margin specs
+        certified within 5 % of their limits (normalized, :data:`~workbench.tuning.casadi_tuner.ACTIVE_TOLERANCE`)
+        and the tunable parameters at a bound. Empty when nothing is active.
     """
 
     success: bool
@@ -227,6 +234,8 @@ class TuningResult:
     active_constraints: tuple[str, ...] = ()
     conflicting: tuple[str, ...] = ()
     retries: int = 0
+    stable_compromise: bool = True
+    limited_by: tuple[str, ...] = ()
 
     def worst(self, kind: str) -> Verdict:
         """The worst-scenario verdict of one spec kind (largest normalized value)."""
@@ -245,6 +254,6 @@ class TuningResult:
     def from_json(cls, text: str) -> "TuningResult":
         data = restore_json(json.loads(text))
         data["verdicts"] = tuple(Verdict(**v) for v in data["verdicts"])
-        for name in ("active_constraints", "conflicting"):
+        for name in ("active_constraints", "conflicting", "limited_by"):
             data[name] = tuple(data[name])
         return cls(**data)

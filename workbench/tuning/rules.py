@@ -48,6 +48,7 @@ from dataclasses import dataclass
 from typing import Mapping
 
 from workbench.analysis import analyse_position_loop
+from workbench.analysis.frequency import phase_crossovers
 from workbench.controllers import (
     PID, AccelerationFeedback, PressureFeedback, ServoController, VelocityFeedback,
 )
@@ -357,12 +358,15 @@ def critical_gain(servo: ValveControlledServo, point: OperatingPoint | None = No
 def _critical_gain(servo: ValveControlledServo, point: OperatingPoint, ch: HydraulicCharacteristics) -> CriticalGain:
     trial = 2 * ch.delta_h * ch.omega_h * _area(servo) / (ch.K_qi * servo.transducer_gain)
     analysis = analyse_position_loop(servo, trial, point)
-    margin = analysis.gain_margin
-    if not math.isfinite(margin.value_db):
+    crossovers = phase_crossovers(analysis.loop.open_loop)
+    if not crossovers:
         raise ParameterError("servo", type(servo).__name__, "a position loop whose phase reaches −180° "
                              "(a finite critical gain)", "critical_gain")
-    return CriticalGain(gain=trial * margin.value * servo.transducer_gain, K_v=analysis.K_v * margin.value,
-                        frequency=margin.frequency, period=2 * math.pi / margin.frequency)
+    # the smallest gain that takes a crossover to −1, above the trial gain (|L| < 1) or below it (|L| > 1)
+    first = min(crossovers, key=lambda crossover: crossover.value_db)
+    factor = 10 ** (first.value_db / 20)
+    return CriticalGain(gain=trial * factor * servo.transducer_gain, K_v=analysis.K_v * factor,
+                        frequency=first.frequency, period=2 * math.pi / first.frequency)
 
 
 def _pid_design(name: str, servo: ValveControlledServo, ch: HydraulicCharacteristics, critical: CriticalGain,

@@ -8,11 +8,37 @@ from dataclasses import dataclass
 from typing import Callable
 
 import numpy as np
+from scipy.stats import beta
 
 from workbench.errors import ParameterError
 from workbench.plants.servo import ValveControlledServo
 from workbench.tuning.casadi_tuner import CasadiTuner
 from workbench.tuning.problem import Scenario, TuningProblem, TuningResult
+
+
+@dataclass(frozen=True)
+class Draw:
+    """One random plant of a Monte Carlo study and its certified outcome.
+
+    Attributes
+    ----------
+    index : int
+        0-based position in the study's draws.
+    parameters : dict
+        The drawn plant parameters by name (SI).
+    passed : bool
+        Every hard spec and closed-loop stability certified met at every position.
+    failed : tuple of str
+        The hard verdicts that failed, as ``"kind @ scenario"``.
+    normalized : float
+        The largest normalized hard verdict (≤ 1: met; the draw's distance from failing).
+    """
+
+    index: int
+    parameters: dict
+    passed: bool
+    failed: tuple[str, ...]
+    normalized: float
 
 
 @dataclass(frozen=True)
@@ -26,19 +52,44 @@ class MonteCarloResult:
         Draws in which every hard spec (and closed-loop stability) was certified met.
     worst : dict
         Worst normalized value seen per spec kind.
+    outcomes : tuple of Draw
+        Every draw with its parameters and verdict.
+    required_pass_rate : float
+        The pass rate the design must reach for the study to pass.
     """
 
     draws: int
     passed: int
     worst: dict
+    outcomes: tuple[Draw, ...] = ()
+    required_pass_rate: float = 1.0
 
     @property
     def pass_rate(self) -> float:
         return self.passed / self.draws
 
+    @property
+    def meets_requirement(self) -> bool:
+        """The pass rate reaches :attr:`required_pass_rate`."""
+        return self.passed >= self.required_pass_rate * self.draws - 1e-9
 
-def monte_carlo(problem: TuningProblem, values: dict, sample: Callable[[np.random.Generator], ValveControlledServo],
-                positions: tuple[float, ...], draws: int = 100, seed: int = 0) -> MonteCarloResult:
+    @property
+    def worst_draw(self) -> Draw | None:
+        """The draw with the largest normalized hard verdict (the first failing one if any fail)."""
+        return max(self.outcomes, key=lambda draw: (not draw.passed, draw.normalized), default=None)
+
+    def confidence_interval(self, level: float = 0.95) -> tuple[float, float]:
+        """Clopper–Pearson (exact binomial) interval of the true pass rate at ``level``."""
+        tail = (1 - level) / 2
+        low = 0.0 if self.passed == 0 else float(beta.ppf(tail, self.passed, self.draws - self.passed + 1))
+        high = 1.0 if self.passed == self.draws else float(beta.ppf(1 - tail, self.passed + 1, self.draws - self.passed))
+        return low, high
+
+
+def monte_carlo(problem: TuningProblem, values: dict,
+                sample: Callable[[np.random.Generator], tuple[ValveControlledServo, dict]],
+                positions: tuple[float, ...], draws: int = 100, seed: int = 0,
+                required_pass_rate: float = 1.0) -> MonteCarloResult:
     """Certify the design ``values`` on ``draws`` random servos from ``sample(rng)`` at ``positions``.
 
     Parameters
@@ -48,24 +99,32 @@ def monte_carlo(problem: TuningProblem, values: dict, sample: Callable[[np.rando
     values : dict
         The tuned parameter values (``TuningResult.values``).
     sample : callable
-        ``rng -> ValveControlledServo``, e.g. bulk modulus, mass, leakage and flow gain drawn
-        from their ranges.
+        ``rng -> (ValveControlledServo, parameters)``, e.g. bulk modulus, mass, leakage and flow gain
+        drawn from their ranges, with the drawn values by name.
     positions : tuple of float
         Operating positions checked for every draw, m.
+    required_pass_rate : float
+        In (0, 1]: the share of draws that must pass.
     """
     if draws < 1:
         raise ParameterError("draws", draws, ">= 1", "monte_carlo")
+    if not 0 < required_pass_rate <= 1:
+        raise ParameterError("required_pass_rate", required_pass_rate, "in (0, 1]", "monte_carlo")
     controller = problem.controller.with_values(values)
     generator = np.random.default_rng(seed)
-    passed, worst = 0, {}
-    for _ in range(draws):
-        servo = sample(generator)
+    worst, outcomes = {}, []
+    for index in range(draws):
+        servo, parameters = sample(generator)
         scenarios = tuple(Scenario.at(servo, x) for x in positions)
         verdicts = dataclasses.replace(problem, scenarios=scenarios).certify(controller)
-        passed += all(v.passed for v in verdicts if v.hard)
+        hard = [v for v in verdicts if v.hard]
+        outcomes.append(Draw(index=index, parameters=dict(parameters), passed=all(v.passed for v in hard),
+                             failed=tuple(f"{v.kind} @ {v.scenario}" for v in hard if not v.passed),
+                             normalized=max(v.normalized for v in hard)))
         for verdict in verdicts:
             worst[verdict.kind] = max(worst.get(verdict.kind, -math.inf), verdict.normalized)
-    return MonteCarloResult(draws=draws, passed=passed, worst=worst)
+    return MonteCarloResult(draws=draws, passed=sum(draw.passed for draw in outcomes), worst=worst,
+                            outcomes=tuple(outcomes), required_pass_rate=required_pass_rate)
 
 
 @dataclass(frozen=True)
