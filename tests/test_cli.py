@@ -252,3 +252,13 @@ def test_report_rejects_files_that_are_not_results(tmp_path, capsys, content):
     path.write_text(content, encoding="utf-8")
     assert main(["report", str(path), "--quiet"]) == 2
     assert str(path) in _one_line_error(capsys)
+
+
+def test_help_and_version_import_no_numerical_library():
+    """``workbench --help`` and ``--version`` stay light: control, scipy, casadi and matplotlib load on demand."""
+    probe = ("import sys\nfrom workbench.cli import main\n"
+             "for argv in (['--version'], ['--help']):\n"
+             "    try:\n        main(argv)\n    except SystemExit:\n        pass\n"
+             "print(sorted({m.split('.')[0] for m in sys.modules} & {'control', 'scipy', 'casadi', 'matplotlib'}))")
+    output = subprocess.run([sys.executable, "-c", probe], capture_output=True, text=True, check=True).stdout
+    assert output.strip().splitlines()[-1] == "[]"

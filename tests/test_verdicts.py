@@ -200,3 +200,44 @@ def test_a_tuned_parameter_at_its_bound_is_flagged(tmp_path, capsys):
 
 def _read(directory: Path) -> dict:
     return json.loads((directory / "results.json").read_text(encoding="utf-8"))
+
+
+def _plant_design(centre_leakage: str, friction: str | None = None) -> dict:
+    """Appendix 1 with the servo given as a ``[plant]``: 90 L/min valve of ``centre_leakage``, 900 kg load."""
+    data = without_published(design_data("rydberg_appendix1"))
+    del data["requirements"]
+    data["plant"] = {
+        "supply_pressure": "210 bar", "transducer_gain": "10 V/m",
+        "valve": {"kind": "four_way", "rated_flow": "90 L/min", "rated_current": "50 mA",
+                  "centre_leakage": centre_leakage},
+        "actuator": {"kind": "symmetric_cylinder", "piston_area": "20 cm^2", "stroke": "1 m"},
+        "load": {"mass": "900 kg", **({"viscous_friction": friction} if friction else {})},
+        "fluid": {"bulk_modulus": "1000 MPa"},
+    }
+    data["controller"]["pid"]["kp"] = "0.46 A/m"
+    data["tuner"] = {"enabled": False}
+    return data
+
+
+def test_a_plant_without_any_damping_is_refused_by_name(tmp_path, capsys):
+    """Kc0 = 0 and no friction: δh = 0, the loop is marginal at any gain; the CLI says why (exit 2), not "ok"."""
+    path = tmp_path / "kc0.toml"
+    path.write_text(tomli_w.dumps(_plant_design("0 m^5/(N*s)")), encoding="utf-8")
+    assert main(["analyse", str(path), "-o", str(tmp_path / "out"), "--quiet"]) == 2
+    error = capsys.readouterr().err
+    assert error.count("\n") == 1 and str(path) in error and "delta_h" in error and "centre_leakage" in error
+    assert not (tmp_path / "out").exists()
+
+
+def test_a_barely_damped_plant_fails_on_its_stability_row(tmp_path, capsys):
+    """Kc0 = 1e-14: the textbook gain closes an unstable loop; closed_loop_stable is printed as UNSTABLE and the
+    margins read below their limits, not "ok"."""
+    path = tmp_path / "kc0_small.toml"
+    path.write_text(tomli_w.dumps(_plant_design("1e-14 m^5/(N*s)")), encoding="utf-8")
+    code = main(["analyse", str(path), "-o", str(tmp_path / "out"), "--quiet"])
+    captured = capsys.readouterr()
+    results = _read(tmp_path / "out")
+    stable = next(v for v in results["specs"] if v["kind"] == "closed_loop_stable")
+    assert code == 1 and not stable["passed"] and "FAIL closed_loop_stable" in captured.out
+    margin = next(v for v in results["specs"] if v["kind"] == "gain_margin")
+    assert not margin["passed"] and margin["value"] < 0.0

@@ -13,7 +13,7 @@ import json
 import sys
 from pathlib import Path
 
-from workbench import __version__, controllers, plants, specs
+from workbench import __version__
 from workbench.errors import (
     DesignFileError,
     ImplausibleResultError,
@@ -21,15 +21,19 @@ from workbench.errors import (
     WorkbenchError,
 )
 
-#: the public building blocks, in the order an engineer assembles them
-MODELS = (
-    plants.FourWayValve, plants.ThreeWayValve, plants.StaticValve, plants.FirstOrderValve, plants.SecondOrderValve,
-    plants.SymmetricCylinder, plants.AsymmetricCylinder, plants.RotaryActuator, plants.MassLoad, plants.Fluid,
-    plants.ValveControlledServo,
-    controllers.PID, controllers.VelocityFeedForward, controllers.AccelerationFeedForward, controllers.PreFilter,
-    controllers.VelocityFeedback, controllers.AccelerationFeedback, controllers.PressureFeedback,
-    controllers.ServoController,
-)
+def models() -> tuple[type, ...]:
+    """The public building blocks, in the order an engineer assembles them (imported here: ``--help`` stays light)."""
+    from workbench import controllers, plants
+    return (
+        plants.FourWayValve, plants.ThreeWayValve, plants.StaticValve, plants.FirstOrderValve,
+        plants.SecondOrderValve, plants.SymmetricCylinder, plants.AsymmetricCylinder, plants.RotaryActuator,
+        plants.MassLoad, plants.Fluid, plants.ValveControlledServo,
+        controllers.PID, controllers.VelocityFeedForward, controllers.AccelerationFeedForward, controllers.PreFilter,
+        controllers.VelocityFeedback, controllers.AccelerationFeedback, controllers.PressureFeedback,
+        controllers.ServoController,
+    )
+
+
 DESIGN_FOLDERS = (Path("designs"), Path("designs") / "examples")
 
 
@@ -54,6 +58,7 @@ def describe(model: type) -> str:
 
 def describe_spec(cls) -> str:
     """The spec's kind, unit and sense, and its keys beside ``limit`` and ``hard`` (with units or choices)."""
+    from workbench import specs
     from workbench.design import SPEC_FIELDS
     summary = (cls.__doc__ or "").strip().splitlines()[0]
     units = SPEC_FIELDS.get(cls.kind, {})
@@ -311,7 +316,8 @@ def command_report(arguments, terminal: Terminal) -> int:
 
 
 def command_list(arguments, terminal: Terminal) -> int:
-    blocks = ([describe(model) for model in MODELS] + [describe_spec(cls) for cls in specs.SPECS.values()]
+    from workbench import specs
+    blocks = ([describe(model) for model in models()] + [describe_spec(cls) for cls in specs.SPECS.values()]
               + describe_contenders())
     terminal.out("\n\n".join(blocks))
     return 0

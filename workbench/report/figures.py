@@ -62,6 +62,21 @@ def _mark_margin(axes: Axes, frequency: float, bottom: float, top: float, text: 
                   bbox={"boxstyle": "round,pad=0.2", "facecolor": "white", "edgecolor": "none", "alpha": 0.85})
 
 
+#: figure margins in inches: room for the tick labels and the axis labels beside and below the axes
+MARGINS = {"left": 0.95, "right": 0.2, "bottom": 0.6, "top": 0.2, "between": 0.35}
+
+
+def _figure(width: float, height: float, rows: int = 1) -> Figure:
+    """A figure with fixed margins (:data:`MARGINS`) for ``rows`` stacked axes sharing the x label: the layout
+    needs no extra drawing pass, as matplotlib's constrained layout does (half the rendering time)."""
+    figure = Figure(figsize=(width, height), layout="none")
+    rows_height = height - MARGINS["bottom"] - MARGINS["top"]
+    figure.subplots_adjust(left=MARGINS["left"] / width, right=1 - MARGINS["right"] / width,
+                           bottom=MARGINS["bottom"] / height, top=1 - MARGINS["top"] / height,
+                           hspace=MARGINS["between"] * rows / max(rows_height - MARGINS["between"] * (rows - 1), 1e-3))
+    return figure
+
+
 def _legend(axes: Axes) -> None:
     if axes.get_legend_handles_labels()[0]:
         axes.legend(loc="best", fontsize="small")
@@ -84,7 +99,7 @@ def bode_figure(bode: Mapping, scenario_bode: Sequence[Mapping] = ()) -> Figure:
     matplotlib.figure.Figure
         Magnitude (dB) above phase (deg), against ω (rad/s) on a log axis.
     """
-    figure = Figure(figsize=(7.5, 6.0), layout="constrained")
+    figure = _figure(7.5, 6.0, rows=2)
     magnitude, phase = figure.subplots(2, 1, sharex=True)
     for scenario in scenario_bode:
         omega = _array(scenario["omega_rad_s"])
@@ -133,7 +148,7 @@ def nyquist_figure(nyquist: Mapping, gain_margin_db) -> Figure:
     matplotlib.figure.Figure
         Equal axes spanning at least ±2 around the origin, with the unit circle and −1.
     """
-    figure = Figure(figsize=(6.0, 6.0), layout="constrained")
+    figure = _figure(6.0, 6.0)
     axes = figure.subplots()
     real, imag = _array(nyquist["real"]), _array(nyquist["imag"])
     axes.plot(real, imag, color="black", lw=1.4, label="L(jω), ω ≥ 0")
@@ -183,7 +198,7 @@ def step_figure(step: Mapping) -> Figure:
     >>> [line.get_label() for line in figure.axes[0].lines]
     ['reference', 'linear', 'overshoot limit 5 %']
     """
-    figure = Figure(figsize=(7.5, 4.5), layout="constrained")
+    figure = _figure(7.5, 4.5)
     axes = figure.subplots()
     time, reference = _array(step["time_s"]), _array(step["reference_m"])
     axes.plot(time, reference, color="grey", lw=1.0, ls="--", label="reference")
@@ -219,7 +234,7 @@ def stiffness_figure(stiffness: Mapping) -> Figure:
     matplotlib.figure.Figure
         Stiffness (N/m) against ω (rad/s), log-log.
     """
-    figure = Figure(figsize=(7.5, 4.5), layout="constrained")
+    figure = _figure(7.5, 4.5)
     axes = figure.subplots()
     axes.loglog(_array(stiffness["omega_rad_s"]), _array(stiffness["stiffness_N_per_m"]), color="black", lw=1.4,
                 label="closed loop")
@@ -262,7 +277,7 @@ def panels_figure(panels: Sequence[Panel], xlabel: str, log_x: bool = False) -> 
     >>> len(figure.axes)
     1
     """
-    figure = Figure(figsize=(7.5, 2.2 + 2.3 * len(panels)), layout="constrained")
+    figure = _figure(7.5, 2.2 + 2.3 * len(panels), rows=len(panels))
     axes_list = np.atleast_1d(figure.subplots(len(panels), 1, sharex=True))
     for axes, panel in zip(axes_list, panels):
         for curve in panel.curves:
