@@ -16,8 +16,9 @@ never mistaken for a report. The next write to the same folder removes those who
 (``PID``) is gone; a live writer's staging is left alone.
 
 The report folder belongs to the report: besides ``index.html`` and ``results.json`` it may hold
-nothing, because the swap replaces the folder as a whole (:func:`check_output_folder` refuses a
-folder with other entries before a run starts).
+nothing but a temporary file of an in-place page write (``workbench report``) killed midway, because
+the swap replaces the folder as a whole (:func:`check_output_folder` refuses a folder with other
+entries before a run starts).
 """
 
 from __future__ import annotations
@@ -38,6 +39,8 @@ REPORT_FILES = ("index.html", "results.json")
 #: characters the staging suffix adds to the folder's name: ".", ".new-", a PID (<= 10 digits), "-", 12 hex
 SUFFIX_LENGTH = 1 + 5 + 10 + 1 + 12
 _LEFTOVER = re.compile(r"\.(?P<name>.+)\.(?P<kind>new|old)-(?P<pid>\d+)-[0-9a-f]{12}$")
+#: a temporary file of :func:`workbench.files.write_atomic` (``workbench report`` rewrites the page in place)
+_PAGE_TEMPORARY = re.compile(r"\.(index\.html|results\.json)\.[0-9a-z_]+\.tmp$")
 _AT_FDCWD = -100
 _RENAME_EXCHANGE = 2
 
@@ -115,7 +118,10 @@ def clean_leftovers(folder: Path) -> None:
 
 
 def _foreign(folder: Path) -> list[str]:
-    return sorted(entry.name for entry in folder.iterdir() if entry.name not in REPORT_FILES)
+    """Entries of ``folder`` that are not the report's: a killed in-place page write's temporary file is the
+    report's (the swap removes it with the old folder)."""
+    return sorted(entry.name for entry in folder.iterdir()
+                  if entry.name not in REPORT_FILES and not _PAGE_TEMPORARY.match(entry.name))
 
 
 def check_output_folder(folder) -> Path:
@@ -126,30 +132,39 @@ def check_output_folder(folder) -> Path:
     OutputPathError
         A file where the folder (or one of its parents) should be, a folder holding entries other than
         :data:`REPORT_FILES`, a name longer than the filesystem allows (with the staging suffix), a path
-        longer than ``PATH_MAX``, or a parent where a folder cannot be created (read-only, no permission).
+        longer than ``PATH_MAX``, a read-only folder, or a parent where a folder cannot be created
+        (read-only, no permission).
     """
     folder = Path(os.path.realpath(folder))
     existing = folder
-    while not existing.exists():
+    while not os.path.exists(existing):  # False, not an error, for a name or path too long
         existing = existing.parent
     if not existing.is_dir():
         raise OutputPathError(f"{existing}: is a file, not a folder; cannot write the report in {folder}")
     name_max = os.pathconf(existing, "PC_NAME_MAX")
     path_max = os.pathconf(existing, "PC_PATH_MAX")
-    too_long = [part for part in folder.parts if len(os.fsencode(part)) > name_max]
-    if too_long or len(os.fsencode(folder.name)) + SUFFIX_LENGTH > name_max:
-        part = too_long[0] if too_long else folder.name
-        raise OutputPathError(f"{folder}: the name {part[:40]}... is {len(os.fsencode(part))} bytes; a report folder's "
-                              f"name has at most {name_max - SUFFIX_LENGTH} here (the filesystem allows {name_max})")
+    too_long = [part for part in folder.parent.parts if len(os.fsencode(part)) > name_max]
+    if too_long:
+        raise OutputPathError(f"{folder}: the folder name {too_long[0][:40]}... is {len(os.fsencode(too_long[0]))} "
+                              f"bytes; the filesystem allows at most {name_max}")
+    if len(os.fsencode(folder.name)) + SUFFIX_LENGTH > name_max:
+        raise OutputPathError(f"{folder}: the name {folder.name[:40]}... is {len(os.fsencode(folder.name))} bytes; "
+                              f"a report folder's name has at most {name_max - SUFFIX_LENGTH} here (the filesystem "
+                              f"allows {name_max})")
     if len(os.fsencode(folder)) + SUFFIX_LENGTH + 20 > path_max:
         raise OutputPathError(f"{folder}: the path is {len(os.fsencode(folder))} bytes; at most "
                               f"{path_max - SUFFIX_LENGTH - 20} here")
-    if folder.exists():
-        foreign = _foreign(folder)
+    if existing == folder:
+        try:
+            foreign = _foreign(folder)
+        except OSError as error:
+            raise OutputPathError(f"{folder}: cannot list the folder ({error.strerror})") from error
         if foreign:
-            raise OutputPathError(f"{folder}: holds {len(foreign)} entries besides the report ({', '.join(foreign[:3])}"
-                                  f"{', ...' if len(foreign) > 3 else ''}); the report replaces its folder as a whole: "
-                                  "give a new or empty folder")
+            raise OutputPathError(f"{folder}: holds {len(foreign)} {'entry' if len(foreign) == 1 else 'entries'} "
+                                  f"besides the report ({', '.join(foreign[:3])}{', ...' if len(foreign) > 3 else ''}); "
+                                  "the report replaces its folder as a whole: give a new or empty folder")
+        if not os.access(folder, os.W_OK | os.X_OK, effective_ids=True):
+            raise OutputPathError(f"{folder}: is read-only; the report replaces the files in it")
         existing = folder.parent
     probe = existing / _sibling(folder, "new").name
     try:
@@ -192,8 +207,9 @@ def replace_folder(folder, files: dict[str, str]) -> Path:
         _sync_folder(folder.parent)
     except BaseException:
         if retired.exists() and not folder.exists():
-            os.rename(retired, folder)
+            os.rename(retired, folder)  # the fallback stopped between its two renames: the old folder goes back
         shutil.rmtree(staging, ignore_errors=True)
+        shutil.rmtree(retired, ignore_errors=True)  # the swap was done: the old files go
         raise
     shutil.rmtree(retired, ignore_errors=True)
     return folder
