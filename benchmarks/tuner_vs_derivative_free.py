@@ -1,10 +1,13 @@
 """CasADi tuner against a derivative-free baseline on the same problems, in the same run.
 
-Run ``python benchmarks/tuner_vs_derivative_free.py``. The baseline is what a user would write
-with scipy and python-control: Nelder–Mead in log-parameter space on the same objective with a
-quadratic penalty on the hard specs, margins from ``control.stability_margins``. Both results are
-then certified by the same exact analysis; a design counts only if every hard spec is certified
-met. Each tool is timed after one untimed warm-up run (median of the repeats). Problems:
+Run ``python benchmarks/tuner_vs_derivative_free.py``. The baseline is what a competent user would
+write with scipy and python-control: the plant linearized once into a plain ``control.StateSpace``,
+each candidate's loops built from ``control.ss``/``control.tf`` objects (:func:`plain_loops`, margins at
+every loop-breaking point, as the specs' default ``at = "every"`` asks), Nelder–Mead in log-parameter
+space (xatol = fatol = 1e-4) on the same objective with a quadratic penalty on the hard specs, margins
+from ``control.stability_margins``. Both results are then certified by the same exact analysis; a
+design counts only if every hard spec is certified met, and both objectives are measured the same
+way. Each tool is timed after one untimed warm-up run (median of the repeats). Problems:
 
 (a) P gain + acceleration feedback on the Appendix-1 servo with a first-order valve
     (ωv = 200 rad/s): Am ≥ 6 dB, φm ≥ 45° hard, maximise Kv;
@@ -17,6 +20,7 @@ met. Each tool is timed after one untimed warm-up run (median of the repeats). P
 from __future__ import annotations
 
 import math
+import warnings
 import time
 
 import control
@@ -61,44 +65,84 @@ def problem_b() -> TuningProblem:
                          specs=SPECS, objective=Objective(kind="tracking_error", horizon=3.0))
 
 
+def plain_plants(problem: TuningProblem) -> list[control.StateSpace]:
+    """Each scenario's linear plant as a plain ``control.StateSpace`` (current → position, acceleration), built
+    once before the search: what the engineer starts from."""
+    return [control.ss(scenario.linear_plant()[["position", "acceleration"], "current"]) for scenario in problem.scenarios]
+
+
+def plain_loops(problem: TuningProblem, plant: control.StateSpace, values: dict[str, float]):
+    """One candidate's loops as a python-control user writes them: ``(loops at every breaking point, reference →
+    position)``.
+
+    (a) P + acceleration feedback, ``u = kp·(r − x) − ka·a``: broken at the valve current ``kp·Gx + ka·Ga``,
+    at the position feedback ``kp·Gx`` around the inner loop ``feedback(G, [0, ka])``. (b) PID (derivative
+    on the measurement, filter τ) + velocity feed-forward ``kff·s/(1 + s/ωf)``: one loop ``C·Gx``, the
+    reference channel ``feedback(Gx, C)·(kp + ki/s + F)``.
+    """
+    s = control.tf("s")
+    pid = problem.controller.pid
+    kp, ki, kd = (values.get(f"{pid.name}.{k}", getattr(pid, k)) for k in ("kp", "ki", "kd"))
+    gx, ga = plant[0, 0], plant[1, 0]
+    if problem.controller.feedbacks:
+        ka = values["acceleration_feedback.gain"]
+        inner = control.feedback(plant, np.array([[0.0, ka]]))[0, 0]
+        return (kp * gx + ka * ga, kp * inner), control.feedback(kp * inner, 1)
+    feedforward = problem.controller.feedforward[0]
+    gain = values.get(f"{feedforward.name}.gain", feedforward.gain)
+    controller = control.ss(kp + ki / s + kd * s / (pid.derivative_filter_time * s + 1))
+    reference = control.ss(kp + ki / s + gain * s / (1 + s / feedforward.filter_bandwidth))
+    return (controller * gx,), control.feedback(gx, controller) * reference
+
+
+def plain_velocity_constant(loop: control.StateSpace) -> float:
+    """``K_v = lim ω→0 |jω·L(jω)|`` of a type-1 loop, read at ω = 1e-6 rad/s."""
+    return float(abs(1e-6j * loop(1e-6j)))
+
+
 def baseline(problem: TuningProblem):
-    """Nelder–Mead on objective + 1e3·Σ(normalized violation)², margins by python-control.
+    """Nelder–Mead (xatol = fatol = 1e-4) in log-parameter space on objective + 1e3·Σ(normalized violation)², the
+    margins of every loop from ``control.stability_margins`` on plain python-control objects.
 
     The penalty acts on limits backed off by 1 % so that the penalised optimum lands feasible.
     """
     tunable = [p for p in problem.controller.parameters if p.tunable]
-    plants = [scenario.linear_plant() for scenario in problem.scenarios]
+    plants = plain_plants(problem)
     times = np.linspace(0.0, problem.objective.horizon, 601)
     backed_off = {spec.kind: 1.01 * spec.limit for spec in problem.specs}
 
-    def design(z):
-        values = {p.name: float(np.clip(math.exp(v), p.lower, p.upper)) for p, v in zip(tunable, z)}
-        return problem.controller.with_values(values)
+    def values_of(z):
+        return {p.name: float(np.clip(math.exp(v), p.lower, p.upper)) for p, v in zip(tunable, z)}
 
     def cost(z):
-        controller = design(z)
+        values = values_of(z)
         penalty, terms = 0.0, []
         for plant in plants:
-            loop = connect(plant, controller)
-            gm, pm, *_ = control.stability_margins(loop.open_loop)
-            gm_db = 20 * math.log10(gm) if np.isfinite(gm) and gm > 0 else 1e3
-            penalty += (max(0.0, backed_off["gain_margin"] / max(gm_db, 1e-6) - 1.0) ** 2
-                        + max(0.0, backed_off["phase_margin"] / max(pm, 1e-6) - 1.0) ** 2)
-            if not np.all(loop.system.poles().real < 0):
+            loops, tracking = plain_loops(problem, plant, values)
+            for loop in loops:
+                gm, pm, *_ = control.stability_margins(loop)
+                gm_db = 20 * math.log10(gm) if np.isfinite(gm) and gm > 0 else 1e3
+                penalty += (max(0.0, backed_off["gain_margin"] / max(gm_db, 1e-6) - 1.0) ** 2
+                            + max(0.0, backed_off["phase_margin"] / max(pm, 1e-6) - 1.0) ** 2)
+            if not np.all(tracking.poles().real < 0):
                 penalty += 10.0
-            terms.append(scenario_objective(problem, loop, times))
+            if problem.objective.kind == "loop_gain":
+                terms.append(plain_velocity_constant(loops[-1]))
+            else:
+                step = control.step_response(tracking, T=times)
+                terms.append(float(np.sum((1.0 - step.outputs) ** 2) * times[1]))
         objective = combined(problem, terms)
         objective = -objective if problem.objective.kind == "loop_gain" else objective
         return objective + 1e3 * penalty * (abs(objective) + 1.0)
 
     start = np.log([p.value for p in tunable])
-    result = minimize(cost, start, method="Nelder-Mead", options={"maxiter": 2000, "xatol": 1e-6, "fatol": 1e-9})
-    controller = design(result.x)
-    return controller, result.nfev
+    result = minimize(cost, start, method="Nelder-Mead", options={"maxiter": 2000, "xatol": 1e-4, "fatol": 1e-4})
+    return problem.controller.with_values(values_of(result.x)), result.nfev
 
 
 def scenario_objective(problem: TuningProblem, loop, times: np.ndarray) -> float:
-    """One scenario's term: K_v of the position loop, or the unit-step ISE simulated on ``times``."""
+    """One scenario's term, measured on workbench's exact loop for both designs: K_v of the position loop, or the
+    unit-step ISE simulated on ``times``."""
     if problem.objective.kind == "loop_gain":
         return velocity_constant(loop.broken_at("position_feedback"))
     step = control.forced_response(loop.channel("position", "reference"), T=times, U=np.ones_like(times))
@@ -143,5 +187,6 @@ def run(name: str, problem: TuningProblem, repeats: int) -> None:
 
 
 if __name__ == "__main__":
-    run("a", problem_a(), repeats=9)
+    warnings.simplefilter("ignore", RuntimeWarning)  # python-control compares NaN crossovers of loops without any
+    run("a", problem_a(), repeats=5)
     run("b", problem_b(), repeats=1)
