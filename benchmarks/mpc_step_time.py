@@ -1,4 +1,4 @@
-"""Per-step time of the linear MPC (OSQP, built once, warm-started) against cvxpy re-solving the same QP.
+"""Per-step time of the linear MPC (exact dual active set, built once, warm-started) against cvxpy on the same QP.
 
 Run ``python benchmarks/mpc_step_time.py``. The plant is the linearized Appendix-1 servo with a
 first-order valve (5 states: position, velocity, both chamber pressures, spool), horizon 20,
@@ -7,20 +7,23 @@ sample time 2 ms, the default weights and pressure limits backed off to (1, 20) 
 1. The closed-loop trajectory: ``LinearMPC`` on the NONLINEAR servo for a 0.3 → 0.7 m step
    (0.6 s, 301 samples), by :func:`~workbench.analysis.receding_horizon.simulate_receding_horizon`.
 2. The same trajectory replayed through a fresh ``LinearMPC`` (timed: ``step()`` wall time, which
-   includes the observer, the target, the vector update, the OSQP solve and the shifted warm
-   start; OSQP's own solve time is printed too), then, in separate passes over the same samples
+   includes the observer, the target, the QP data, the active-set solve and the shifted warm
+   start; the QP's own solve time is printed too), then, in separate passes over the same samples
    with the same disturbance estimate, target and previous current, through cvxpy (timed:
    parameter assignment and ``Problem.solve``).
 3. cvxpy baselines, both what a user would write — the standard sparse formulation (states as
    variables, dynamics as equality constraints, the same soft constraints, L1 penalty and LQR
-   terminal cost), solved by OSQP with the same tolerances:
+   terminal cost), solved by OSQP at ``OSQP_OPTIONS``: cvxpy's own defaults for OSQP (eps_abs = eps_rel =
+   1e-5, polishing), with the iteration limit raised from 10 000 to 20 000:
    * *parameters*: a DPP problem built once with ``cp.Parameter`` for the measured state,
      disturbance, target and previous current, re-solved each step (``warm_start=True``);
    * *re-created*: the problem built anew each step around numeric data (first 60 samples only).
    The first control moves of both are compared with an interior-point solve (cvxpy + Clarabel) of
-   the same QP: the two formulations pose the same problem; the difference is the OSQP tolerance.
-4. Nonlinear MPC (multiple shooting, RK4, SQP with qrqp): per-step solve time on a 50 mm step,
-   horizon 20 at 5 ms.
+   the same QP: the two formulations pose the same problem while no soft constraint is relaxed (the
+   workbench slacks carry a curvature without slope at zero); the difference is the solver's accuracy.
+4. Nonlinear MPC (multiple shooting, RK4): per-step time on a 50 mm step, horizon 20 at 5 ms, with one
+   real-time iteration per sample (the default) and with the NLP converged by SQP with qrqp, and the
+   largest position difference of the two closed loops.
 """
 
 from __future__ import annotations
@@ -29,12 +32,12 @@ import time
 
 import cvxpy as cp
 import numpy as np
-import osqp
 
 from workbench.analysis.receding_horizon import simulate_receding_horizon
 from workbench.analysis.references import Step
 from workbench.controllers.mpc import LinearMPC, MPCLimits, MPCSettings
 from workbench.controllers.nonlinear_mpc import NMPCSettings, NonlinearMPC
+from workbench.errors import MPCSolveError
 from workbench.plants import FirstOrderValve, Fluid, FourWayValve, MassLoad, SymmetricCylinder, ValveControlledServo
 
 SERVO = ValveControlledServo(
@@ -47,6 +50,8 @@ SETTINGS = MPCSettings(sample_time=2e-3, horizon=20, limits=MPCLimits(pressure=(
 REFERENCE = Step(0.4, initial=0.3)
 DURATION = 0.6
 RECREATED_SAMPLES = 60
+#: OSQP's settings for the cvxpy baselines (cvxpy's defaults, a larger iteration limit)
+OSQP_OPTIONS = {"eps_abs": 1e-5, "eps_rel": 1e-5, "max_iter": 20000}
 
 
 class CvxpyMPC:
@@ -85,11 +90,8 @@ class CvxpyMPC:
         return cp.Problem(cp.Minimize(cost), constraints), currents
 
     def solve(self, measured, disturbance, target_state, target_current, previous, solver=cp.OSQP) -> float:
-        """First current (scaled) of the QP for these data; OSQP with the MPC's tolerances unless ``solver``."""
-        options = {}
-        if solver == cp.OSQP:
-            options = dict(eps_abs=self.mpc.settings.solver.eps_abs, eps_rel=self.mpc.settings.solver.eps_rel,
-                           max_iter=20000, polishing=False)
+        """First current (scaled) of the QP for these data; OSQP at :data:`OSQP_OPTIONS` unless ``solver``."""
+        options = OSQP_OPTIONS if solver == cp.OSQP else {}
         if self.parametric:
             for parameter, value in zip(self.parameters, (measured, disturbance, target_state, target_current,
                                                            previous)):
@@ -103,7 +105,8 @@ class CvxpyMPC:
 
 def statistics(times) -> str:
     times = np.asarray(times) * 1e3
-    return f"median {np.median(times):8.3f} ms   p95 {np.percentile(times, 95):8.3f} ms"
+    return (f"median {np.median(times):8.3f} ms   p95 {np.percentile(times, 95):8.3f} ms   "
+            f"p99 {np.percentile(times, 99):8.3f} ms")
 
 
 def workbench_pass(states, references):
@@ -140,7 +143,7 @@ def cvxpy_pass(baseline: CvxpyMPC, data, solver=cp.OSQP):
 def main() -> None:
     closed_loop = simulate_receding_horizon(SERVO, LinearMPC(SERVO, POINT, SETTINGS), REFERENCE, DURATION)
     states, references = closed_loop.states, closed_loop.reference
-    mpc, ours, osqp_times, iterations, moves, data = workbench_pass(states, references)
+    mpc, ours, qp_times, iterations, moves, data = workbench_pass(states, references)
     theirs, their_moves = cvxpy_pass(CvxpyMPC(mpc), data)
     rebuilt, _ = cvxpy_pass(CvxpyMPC(mpc, parametric=False), data[:RECREATED_SAMPLES])
     _, exact_moves = cvxpy_pass(CvxpyMPC(mpc), data, solver=cp.CLARABEL)
@@ -149,12 +152,13 @@ def main() -> None:
     print(f"linear MPC, linearized Appendix-1 servo ({len(mpc.model.state_names)} states), horizon "
           f"{SETTINGS.horizon}, Ts {SETTINGS.sample_time * 1e3:g} ms, {len(states)} samples of a 0.3 -> 0.7 m step "
           f"(closed loop on the nonlinear servo; {moving.sum()} samples moving, {(~moving).sum()} holding)")
-    print(f"  workbench LinearMPC.step (osqp {osqp.__version__}, condensed, warm):  {statistics(ours)}")
+    print(f"  workbench LinearMPC.step (condensed, exact active set, warm):  {statistics(ours)}")
     print(f"    moving / holding samples:                          {statistics(np.array(ours)[moving])}  /  "
           f"{statistics(np.array(ours)[~moving])}")
-    print(f"    of which OSQP solve:                               {statistics(osqp_times)}"
-          f"   iterations median {np.median(iterations):.0f}, p95 {np.percentile(iterations, 95):.0f}")
-    print(f"  cvxpy {cp.__version__} + OSQP, Parameters (DPP), warm_start:     {statistics(theirs)}")
+    print(f"    of which the QP solve:                             {statistics(qp_times)}"
+          f"   active-set changes median {np.median(iterations):.0f}, p95 {np.percentile(iterations, 95):.0f}")
+    print(f"  cvxpy {cp.__version__} + OSQP (eps {OSQP_OPTIONS['eps_abs']:g}), Parameters (DPP), warm_start: "
+          f"{statistics(theirs)}")
     print(f"  cvxpy + OSQP, problem re-created each step ({RECREATED_SAMPLES} samples): {statistics(rebuilt)}")
     print(f"  speed-up of the median step: {np.median(theirs) / np.median(ours):6.0f}x over cvxpy with Parameters, "
           f"{np.median(rebuilt) / np.median(ours[:RECREATED_SAMPLES]):6.0f}x over cvxpy re-created (same samples)")
@@ -163,13 +167,29 @@ def main() -> None:
     print(f"  first move vs an interior-point solve (cvxpy + Clarabel) of the same QP, max |difference| in rated "
           f"current (median / max): workbench {np.median(np.abs(moves - exact_moves)):.1e} / "
           f"{np.abs(moves - exact_moves).max():.1e}, cvxpy + OSQP {np.median(np.abs(their_moves - exact_moves)):.1e}"
-          f" / {np.abs(their_moves - exact_moves).max():.1e} (eps_abs = eps_rel = {SETTINGS.solver.eps_abs:g})")
+          f" / {np.abs(their_moves - exact_moves).max():.1e}")
 
-    nmpc = NonlinearMPC(SERVO, POINT, NMPCSettings(sample_time=5e-3, horizon=20))
-    run = simulate_receding_horizon(SERVO, nmpc, Step(0.05, initial=0.5), 0.3)
-    print(f"nonlinear MPC (multiple shooting, RK4 x{nmpc.settings.substeps}, sqpmethod + qrqp), horizon "
-          f"{nmpc.settings.horizon}, Ts {nmpc.sample_time * 1e3:g} ms, {len(run.steps)} samples of a 50 mm step: "
-          f"{statistics(run.solve_times)}")
+    print("  horizons 10 … 100, the same step on the nonlinear servo (every sample a solve of the exact QP):")
+    for horizon in range(10, 101, 10):
+        settings = MPCSettings(sample_time=2e-3, horizon=horizon, limits=SETTINGS.limits)
+        try:
+            run = simulate_receding_horizon(SERVO, LinearMPC(SERVO, POINT, settings), REFERENCE, DURATION)
+        except MPCSolveError as error:
+            print(f"    N = {horizon:3d}: FAILED ({error})")
+            continue
+        solved = sum(step.status == "solved" for step in run.steps)
+        print(f"    N = {horizon:3d}: {solved}/{len(run.steps)} solved, QP {statistics(run.solve_times)}")
+
+    runs = {}
+    for solver in ("rti", "sqpmethod"):
+        nmpc = NonlinearMPC(SERVO, POINT, NMPCSettings(sample_time=5e-3, horizon=20, solver=solver))
+        runs[solver] = run = simulate_receding_horizon(SERVO, nmpc, Step(0.05, initial=0.5), 0.3)
+        print(f"nonlinear MPC ({solver}; multiple shooting, RK4 x{nmpc.settings.substeps}), horizon "
+              f"{nmpc.settings.horizon}, Ts {nmpc.sample_time * 1e3:g} ms, {len(run.steps)} samples of a 50 mm "
+              f"step: {statistics(run.solve_times)}")
+    gap = np.abs(runs["rti"].output("position") - runs["sqpmethod"].output("position")).max()
+    print(f"  speed-up of the median step: {np.median(runs['sqpmethod'].solve_times) / np.median(runs['rti'].solve_times):.0f}x;"
+          f" largest position difference of the two closed loops {gap * 1e3:.2f} mm")
 
 
 if __name__ == "__main__":

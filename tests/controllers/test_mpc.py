@@ -19,11 +19,16 @@ from workbench.analysis.references import Constant, Sine, Step
 from workbench.analysis.simulation import TimeResponse, simulate
 from workbench.analysis.tracking import tracking_metrics
 from workbench.controllers import PID, ServoController
-from workbench.controllers.mpc import LinearMPC, MPCLimits, MPCSettings, MPCWeights, OSQPSettings
+from workbench.controllers.mpc import LinearMPC, MPCLimits, MPCSettings, MPCWeights
 from workbench.controllers.nonlinear_mpc import NMPCSettings, NonlinearMPC
 from workbench.errors import MPCSolveError, ParameterError
 from workbench.plants import (
-    FirstOrderValve, Fluid, FourWayValve, MassLoad, SymmetricCylinder, ValveControlledServo,
+    FirstOrderValve,
+    Fluid,
+    FourWayValve,
+    MassLoad,
+    SymmetricCylinder,
+    ValveControlledServo,
 )
 
 SUPPLY = 21e6            # Pa
@@ -132,6 +137,19 @@ def test_mpc_settles_on_the_large_step(large_step_mpc):
     metrics = large_step_mpc.step_metrics(*LARGE_STEP)
     assert metrics.settling_time < 0.4
     assert metrics.overshoot < 0.02
+
+
+@pytest.mark.parametrize("horizon", [10, 35, 40, 60, 100])
+def test_every_horizon_solves_the_start_of_the_large_step(servo, point, horizon):
+    """The exact active-set QP solves the saturated start of the 0.4 m step at every horizon up to 100 (OSQP, used
+    before, stalled at the first sample for N = 35, 40 and 60), keeping the current limit and the pressures."""
+    mpc = LinearMPC(servo, point, MPCSettings(horizon=horizon, limits=BACKED_OFF))
+    run = simulate_receding_horizon(servo, mpc, Step(LARGE_STEP[1] - LARGE_STEP[0], initial=LARGE_STEP[0]), 0.1)
+    assert {step.status for step in run.steps} == {"solved"}
+    assert np.abs(run.output("current")).max() <= RATED_CURRENT + CURRENT_TOLERANCE
+    assert np.abs(run.output("current")).max() >= 0.99 * RATED_CURRENT  # the start is saturated: constraints bind
+    low, high = pressure_range(run)
+    assert 0 < low and high < SUPPLY
 
 
 def test_receding_horizon_response_is_a_time_response(large_step_mpc):
@@ -297,8 +315,15 @@ def test_receding_horizon_simulation_matches_the_sampled_rollout(servo):
 
 @pytest.fixture(scope="module")
 def nmpc_step(servo, point):
-    """50 mm step with the nonlinear MPC: 5 ms samples, horizon 10 (50 ms), SQP with qrqp."""
+    """50 mm step with the nonlinear MPC: 5 ms samples, horizon 10 (50 ms), one real-time iteration per sample."""
     nmpc = NonlinearMPC(servo, point, NMPCSettings(sample_time=5e-3, horizon=10))
+    return simulate_receding_horizon(servo, nmpc, Step(0.05, initial=0.5), 0.3)
+
+
+@pytest.fixture(scope="module")
+def converged_nmpc_step(servo, point):
+    """The same step with the NLP solved to convergence every sample (SQP with qrqp)."""
+    nmpc = NonlinearMPC(servo, point, NMPCSettings(sample_time=5e-3, horizon=10, solver="sqpmethod"))
     return simulate_receding_horizon(servo, nmpc, Step(0.05, initial=0.5), 0.3)
 
 
@@ -314,10 +339,23 @@ def test_nmpc_keeps_the_current_limit(nmpc_step):
     assert np.abs(nmpc_step.output("current")).max() <= RATED_CURRENT + CURRENT_TOLERANCE
 
 
-def test_nmpc_reports_each_solve(nmpc_step):
-    """Every sample solved (status) with a positive wall time."""
-    assert {step.status for step in nmpc_step.steps} == {"Solve_Succeeded"}
-    assert np.all(nmpc_step.solve_times > 0)
+def test_nmpc_reports_each_solve(nmpc_step, converged_nmpc_step):
+    """Every sample solved (status) with a positive wall time, by the real-time iteration's QP and by SQP."""
+    assert {step.status for step in nmpc_step.steps} == {"solved"}
+    assert {step.status for step in converged_nmpc_step.steps} == {"Solve_Succeeded"}
+    assert np.all(nmpc_step.solve_times > 0) and np.all(converged_nmpc_step.solve_times > 0)
+
+
+def test_real_time_iterations_follow_the_converged_nmpc(nmpc_step, converged_nmpc_step):
+    """One Gauss-Newton iteration per sample from the shifted plan tracks the fully converged NLP: positions within
+    1 mm (2 % of the step; measured 0.65 mm) over the whole step, currents within 10 % of the rated current after the first sample."""
+    np.testing.assert_allclose(nmpc_step.output("position"), converged_nmpc_step.output("position"), rtol=0,
+                               atol=1e-3)
+    # the first sample is one iteration from the cold (holding) plan: 27.5 mA against 32.5 mA converged
+    np.testing.assert_allclose(nmpc_step.output("current")[1:], converged_nmpc_step.output("current")[1:], rtol=0,
+                               atol=0.1 * RATED_CURRENT)
+    assert nmpc_step.output("current")[0] == pytest.approx(converged_nmpc_step.output("current")[0],
+                                                            abs=0.15 * RATED_CURRENT)
 
 
 def test_nmpc_bad_solver_name_raises(servo, point):
@@ -348,11 +386,9 @@ def test_a_preview_of_the_wrong_length_raises(servo, point):
 
 
 def test_a_step_without_preview_plans_on_a_constant_reference(servo, point):
-    """A preview-enabled MPC given no preview (after one with a far preview) plans as one without preview
-    (solved to 1e-9 so that the comparison is not ADMM's tolerance)."""
-    solver = OSQPSettings(eps_abs=1e-9, eps_rel=1e-9, max_iter=100000)
-    with_preview = LinearMPC(servo, point, MPCSettings(preview=True, limits=BACKED_OFF, solver=solver))
-    plain = LinearMPC(servo, point, MPCSettings(limits=BACKED_OFF, solver=solver))
+    """A preview-enabled MPC given no preview (after one with a far preview) plans as one without preview."""
+    with_preview = LinearMPC(servo, point, MPCSettings(preview=True, limits=BACKED_OFF))
+    plain = LinearMPC(servo, point, MPCSettings(limits=BACKED_OFF))
     with_preview.step(point.state, 0.5, preview=np.full(with_preview.settings.horizon, 0.6))
     with_preview.reset()
     assert with_preview.step(point.state, 0.52).current == pytest.approx(plain.step(point.state, 0.52).current,

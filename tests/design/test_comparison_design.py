@@ -79,8 +79,8 @@ def test_the_backstepping_law_beats_the_design_and_mpc_keeps_its_limits():
     comparison = run_comparison(design, design.controller, design.scenarios()[0].point)
     for case in (c.name for c in comparison.cases if c.name != "load_step"):  # with the ±30 % plants
         assert comparison.ratio(DESIGN_LABEL, "backstepping sliding mode", case) > 10
-    for outcome in (o for o in comparison.outcomes if o.contender == "linear MPC (OSQP, reference preview)"):
+    for outcome in (o for o in comparison.outcomes if o.contender == "linear MPC (active-set QP, reference preview)"):
         assert outcome.peak_current <= 0.05 + 1e-9
         assert 0 < outcome.pressure_range[0] and outcome.pressure_range[1] < 21e6
-    assert comparison.margins["linear MPC (OSQP, reference preview)"] is None
+    assert comparison.margins["linear MPC (active-set QP, reference preview)"] is None
     assert comparison.margins["backstepping sliding mode"]["stable"]

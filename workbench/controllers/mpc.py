@@ -1,4 +1,4 @@
-"""Linear model predictive control of a valve-controlled servo, solved by OSQP.
+"""Linear model predictive control of a valve-controlled servo, solved exactly by a dual active-set method.
 
 Design model. The servo linearized at an operating point ``(x0, i0)`` (exact Jacobians,
 :meth:`~workbench.plants.base.Plant.linearize`; states position, velocity, chamber pressures and
@@ -32,10 +32,9 @@ no constraint active the MPC is that LQR (Scokaert & Rawlings 1998, "Constrained
 regulation", IEEE TAC 43). The QP is condensed in the closed-loop paradigm (Rossiter, Kouvaritakis
 & Rice 1998, "A numerically robust state-space approach to stable-predictive control strategies",
 Automatica 34): ``u[k] − u_s = −K·ξ[k] + c[k]`` with the LQR gain ``K``, which turns the cost into
-``Σ h·c[k]²`` (``h = R + BᵀPB`` of the augmented model) — a diagonal Hessian, well conditioned for
-the ADMM of OSQP (Stellato et al. 2020, "OSQP: an operator splitting solver for quadratic
-programs", Math. Prog. Comp. 12). The variables are the ``N`` perturbations ``c`` and the slacks;
-the constraint rows are the predicted currents and states, affine in ``c``.
+``Σ h·c[k]²`` (``h = R + BᵀPB`` of the augmented model): a Hessian that is a multiple of the
+identity. The variables are the ``N`` perturbations ``c`` and the slacks; the constraint rows are
+the predicted currents and states, affine in ``c``.
 
 Soft state constraints. One slack per constrained state over the horizon with an L1 penalty: an
 exact penalty, so the solution is the hard-constrained one whenever that exists and ``ρ`` exceeds
@@ -50,36 +49,55 @@ Constraint back-off. The pressure constraints act on the linear prediction, whic
 limits (0, ps) ends 0.1 MPa above ps in the nonlinear plant. Limits backed off by about 5 % of
 ps, ``MPCLimits(pressure=(1e6, 20e6))`` there, keep the nonlinear pressures inside (0, ps).
 
-The QP matrices are built once at construction; each sample only the bound vectors ``l, u``
-(measured state, disturbance estimate, target, previous current) are updated and OSQP is
-warm-started from the previous solution shifted by one sample. Requires osqp ≥ 1.0.
+Solver. The slacks carry the same curvature as ``c`` (a term ``h·ε_j²`` beside ``ρ·ε_j``; it has
+no slope at ε = 0, so the penalty stays exact), which makes the scaled QP a least-distance problem
+``min ½‖y‖²  s.t.  N·y ≥ w`` with the rows ``N`` fixed and ``w`` an affine function of the sample's
+data (measured state, previous current, disturbance estimate, set-point, preview): built once, one
+matrix-vector product per sample. :class:`ActiveSetQP` solves it exactly by the dual active-set
+method of Goldfarb & Idnani (1983, "A numerically stable dual method for solving strictly convex
+quadratic programs", Math. Prog. 27) on the Gram matrix of the unit rows, started from the previous
+sample's active set shifted by one stage (the warm start of DAQP: Arnström, Bemporad & Axehill
+2022, "A dual active-set solver for embedded quadratic programming using recursive LDLᵀ updates",
+IEEE TAC 67). It ends in finitely many active-set changes with the constraints met to
+``solver.tolerance``, and it proves a hard problem infeasible rather than running out of
+iterations. OSQP (ADMM) on the same condensed QP, which this module used before, stalled at the
+first sample of the 0.4 m step for N = 40, 55, 60, 85, 95 and 100 (10⁴ iterations, and 10⁶ at
+N = 60) and needed 500–700 iterations (p99) at N = 20 where a pressure constraint enters the plan.
 """
 
 from __future__ import annotations
 
 import math
+import time
 from dataclasses import dataclass, field
+from typing import NamedTuple
 
 import control
 import numpy as np
-import osqp
 import scipy.linalg
-import scipy.sparse as sp
+import scipy.linalg.lapack
 
 from workbench.controllers.state_feedback import LinearModel
 from workbench.errors import MPCSolveError, ParameterError
 from workbench.plants.base import OperatingPoint
 from workbench.plants.servo import ValveControlledServo
 from workbench.plants.validation import (
-    require_current_input, require_in_range, require_non_negative, require_positive,
+    require_current_input,
+    require_in_range,
+    require_non_negative,
+    require_positive,
 )
 
 OWNER = "LinearMPC"
 
 SLACK_TOLERANCE = 1e-2
-"""A slack above this (scaled: 1 % of the supply pressure, of half the stroke) counts as softening.
+"""A slack above this (scaled: 1 % of the supply pressure, of half the stroke) counts as softening."""
 
-Ten times the default ``eps_abs``, so solver round-off is not reported as a relaxed constraint.
+DEPENDENCE = 1e-9
+"""A unit row whose squared distance from the span of the active rows is below this counts as dependent.
+
+The active set then stays linearly independent with its Gram matrix's inverse below 1e9 in norm
+(condition numbers up to 2e6 occur on pressure-constrained arcs of the 0.4 m step).
 """
 
 
@@ -123,34 +141,24 @@ class MPCLimits:
 
 
 @dataclass(frozen=True)
-class OSQPSettings:
-    """OSQP settings (osqp ≥ 1.0 names), tuned for speed at a tolerance ample for a servo current.
+class QPSettings:
+    """Settings of the dual active-set QP solver (:class:`ActiveSetQP`).
 
     Attributes
     ----------
-    eps_abs, eps_rel : float
-        Absolute and relative tolerances on the scaled QP (1e-3 of the rated current, of the supply
-        pressure). On the Appendix-1 0.4 m step the first current is within 1.4e-4 of the rated
-        current of an interior-point solution at the median sample, but up to 9e-2 at the few
-        samples where a pressure constraint enters the plan (``polishing=True`` brings the median
-        to 1e-10, not the worst case; tighter tolerances cost many ADMM iterations there).
     max_iter : int
-        Iteration limit; reaching it raises :class:`~workbench.errors.MPCSolveError`.
-    polishing : bool
-        Refine the active set after ADMM (one extra factorisation per step).
-    check_termination : int
-        Check the termination criteria every this many iterations (1: stop as soon as converged,
-        which a shifted warm start often is after one iteration).
-    adaptive_rho_interval : int
-        Iterations between step-size adaptations (deterministic; 0 would make it time based).
+        Limit on the active-set changes of one solve, ≥ 1; reaching it raises
+        :class:`~workbench.errors.MPCSolveError`. A cold start adds about one constraint per active
+        one (45 changes at the first sample of the 0.4 m step with N = 20, 180 with N = 100); a warm
+        start changes a few (median 0, p99 25 at N = 20).
+    tolerance : float
+        Largest constraint violation accepted, on the unit-normalized rows of the scaled QP, > 0:
+        1e-7 of the rated current or of the supply pressure, far below what matters for a servo
+        current and ten times the round-off the most ill-conditioned active sets leave.
     """
 
-    eps_abs: float = 1e-3
-    eps_rel: float = 1e-3
-    max_iter: int = 10000
-    polishing: bool = False
-    check_termination: int = 1
-    adaptive_rho_interval: int = 25
+    max_iter: int = 1000
+    tolerance: float = 1e-7
 
 
 @dataclass(frozen=True)
@@ -176,7 +184,7 @@ class MPCSettings:
     preview : bool
         Use the future reference over the horizon (``step(..., preview=...)``): the position cost of
         stage k is taken about ``r[k]`` instead of the present reference.
-    solver : OSQPSettings
+    solver : QPSettings
     """
 
     sample_time: float = 2e-3
@@ -187,7 +195,7 @@ class MPCSettings:
     soft_penalty: float = 1e3
     disturbance_gain: float = 0.5
     preview: bool = False
-    solver: OSQPSettings = field(default_factory=OSQPSettings)
+    solver: QPSettings = field(default_factory=QPSettings)
 
 
 @dataclass(frozen=True)
@@ -199,11 +207,11 @@ class MPCStep:
     current : float
         Valve current to hold over the next sample, A.
     status : str
-        OSQP's status (``"solved"``).
+        The QP's status (``"solved"``).
     iterations : int
-        ADMM iterations.
+        Active-set changes of the QP solve (0 when the shifted active set of the previous sample is optimal).
     solve_time : float
-        OSQP's solve time (vector update and Python overhead excluded), s.
+        Wall time of the QP solve (warm start included, the evaluation of its data excluded), s.
     softened : tuple of str
         State constraints (``"pressure_a"``, ``"pressure_b"``, ``"position"``) the solution relaxes
         by more than :data:`SLACK_TOLERANCE`; empty when every constraint holds as a hard one.
@@ -249,7 +257,7 @@ class DiscreteModel:
     sample_time: float
 
     @classmethod
-    def of(cls, servo: ValveControlledServo, point: OperatingPoint, sample_time: float) -> "DiscreteModel":
+    def of(cls, servo: ValveControlledServo, point: OperatingPoint, sample_time: float) -> DiscreteModel:
         """The continuous :class:`~workbench.controllers.state_feedback.LinearModel` of ``servo`` at ``point``,
         scaled (rated current for the input) and discretised (exact matrix exponential)."""
         linear = LinearModel.of(servo, point)
@@ -329,7 +337,7 @@ class Constraints:
     states: dict[str, tuple[float, float]]
 
     @classmethod
-    def of(cls, servo: ValveControlledServo, limits: MPCLimits, point: OperatingPoint, owner: str) -> "Constraints":
+    def of(cls, servo: ValveControlledServo, limits: MPCLimits, point: OperatingPoint, owner: str) -> Constraints:
         """Defaults filled in, every limit checked, and ``point`` strictly inside them.
 
         Raises
@@ -373,13 +381,208 @@ def check_count(name: str, value, owner: str) -> None:
 def _check_settings(settings: MPCSettings) -> None:
     require_positive(OWNER, "sample_time", settings.sample_time, "s")
     check_count("horizon", settings.horizon, OWNER)
+    check_count("solver.max_iter", settings.solver.max_iter, OWNER)
+    require_positive(OWNER, "solver.tolerance", settings.solver.tolerance, "(scaled)")
     check_weights(settings.weights, OWNER)
     require_positive(OWNER, "soft_penalty", settings.soft_penalty, "(scaled)")
     require_in_range(OWNER, "disturbance_gain", settings.disturbance_gain, 0.0, 1.0, "", open_low=True)
 
 
+class QPSolution(NamedTuple):
+    """The result of :meth:`ActiveSetQP.solve`.
+
+    Attributes
+    ----------
+    status : str
+        ``"solved"``, ``"primal infeasible"`` (no ``y`` meets every row) or ``"maximum iterations reached"``.
+    iterations : int
+        Active-set changes: rows added, dropped, and restarts from a refactorized active set.
+    active : ndarray of int
+        The rows held as equalities, linearly independent; the warm start of a following solve.
+    primal : ndarray
+        ``y``.
+    """
+
+    status: str
+    iterations: int
+    active: np.ndarray
+    primal: np.ndarray
+
+
+class ActiveSetQP:
+    """The least-distance QP ``min ½‖y‖²  s.t.  rows·y ≥ w`` by the dual active-set method of Goldfarb & Idnani.
+
+    Any strictly convex QP ``min ½zᵀHz + gᵀz  s.t.  M·z ≥ b`` takes this form with ``H = LLᵀ``,
+    ``z = z₀ + L⁻ᵀy``, ``z₀ = −H⁻¹g``, ``rows = M·L⁻ᵀ`` and ``w = b − M·z₀``. The rows are scaled to
+    unit length and their Gram matrix ``Q`` formed once (or its rows as a solve needs them, for rows used
+    once); a solve works on ``Q`` only. It starts from
+    a dual-feasible active set — the given one with the most negative multiplier dropped until
+    none is — then adds the most violated row, stepping the primal and the multipliers together
+    and dropping a row whose multiplier reaches zero first (Goldfarb & Idnani 1983, §3), until no
+    row is violated by more than ``tolerance``. The inverse of the active Gram block is updated
+    by bordering on an addition and by a rank-one downdate on a drop; at the end the multipliers
+    are recomputed from it and the solution checked again, restarting from a fresh factorization
+    if round-off has moved it.
+
+    Parameters
+    ----------
+    rows : array_like, shape (m, n)
+        No zero row.
+    max_iter : int
+        Active-set changes allowed per solve.
+    tolerance : float
+        Accepted violation of a unit row.
+    gram : bool
+        Form ``Q`` at construction (rows solved for many times), else only the rows of ``Q`` a solve uses.
+
+    Attributes
+    ----------
+    norms : ndarray, shape (m,)
+        The lengths of ``rows``: row ``i`` of the unit rows is ``rows[i]/norms[i]``, its right-hand side
+        ``w[i]/norms[i]``.
+
+    Examples
+    --------
+    The point of the half-plane ``y₀ + y₁ ≥ 2`` closest to the origin:
+
+    >>> qp = ActiveSetQP([[1.0, 1.0]])
+    >>> solution = qp.solve([2.0])
+    >>> solution.status, solution.primal.round(12).tolist(), solution.active.tolist()
+    ('solved', [1.0, 1.0], [0])
+    """
+
+    def __init__(self, rows, max_iter: int = 1000, tolerance: float = 1e-7, gram: bool = True):
+        rows = np.asarray(rows, dtype=float)
+        self.norms = np.linalg.norm(rows, axis=-1)
+        if rows.ndim != 2 or not np.all(self.norms > 0):
+            raise ValueError(f"ActiveSetQP needs a matrix of non-zero rows, not one of shape {rows.shape}")
+        self.rows = rows / self.norms[:, None]
+        self._transposed = np.ascontiguousarray(self.rows.T)
+        self.gram = self.rows @ self._transposed if gram else None
+        self.max_iter, self.tolerance = max_iter, tolerance
+        self._unit = bool(np.all(np.abs(self.norms - 1.0) < 1e-15))  # rows given unit: w needs no scaling
+        count, size = rows.shape
+        # the active set (at most n independent rows), its multipliers, its Gram rows and the inverse of its
+        # Gram block, zero outside the active block
+        self._active, self._multipliers = np.zeros(size, dtype=int), np.zeros(size)
+        self._block, self._inverse = np.zeros((size, count)), np.zeros((size, size))
+        self._identity, self._border, self._gap = np.eye(size), np.zeros(size), np.empty(count)
+        self._factored: np.ndarray | None = None  # the active set the buffers hold a fresh factorization of
+
+    def solve(self, w, start=()) -> QPSolution:
+        """Solve for the right-hand side ``w`` (shape (m,)), warm-started from the rows ``start``."""
+        w = np.asarray(w, dtype=float) if self._unit else np.asarray(w, dtype=float) / self.norms
+        active, lam, block, inverse, gap = self._active, self._multipliers, self._block, self._inverse, self._gap
+        border, tolerance, iterations = self._border, self.tolerance, 0
+        size = self._start(w, np.asarray(start, dtype=int))
+        while True:
+            np.subtract(w, lam[:size] @ block[:size], out=gap)
+            gap[active[:size]] = -math.inf
+            p = int(gap.argmax())
+            violation = float(gap[p])
+            if violation <= tolerance:
+                if iterations == 0:  # the start's multipliers come straight from the factorization
+                    break
+                lam[:size] = inverse[:size, :size] @ w[active[:size]]
+                if lam[:size].min() >= 0.0 and (w - lam[:size] @ block[:size]).max() <= tolerance:
+                    break
+                iterations += 1  # round-off moved the solution: refactorize and go on from there
+                if iterations > self.max_iter:
+                    return self._result("maximum iterations reached", iterations, size)
+                size = self._start(w, active[:size].copy())
+                continue
+            added = 0.0
+            while True:
+                iterations += 1
+                if iterations > self.max_iter:
+                    return self._result("maximum iterations reached", iterations, size)
+                if size:
+                    g = block[:size, p]
+                    r = inverse[:size, :size] @ g  # row p in the basis of the active rows
+                    delta = 1.0 - float(g @ r)     # its squared distance from their span
+                    ratios = np.divide(lam[:size], r, out=np.full(size, math.inf), where=r > 1e-12)
+                    k = int(ratios.argmin())
+                    dual = float(ratios[k])
+                else:
+                    delta, dual = 1.0, math.inf
+                full = violation / delta if delta > DEPENDENCE else math.inf
+                if full <= dual:  # row p becomes active
+                    if full == math.inf:  # dependent on rows whose multipliers only grow: no y meets them all
+                        return self._result("primal infeasible", iterations, size)
+                    # bordered inverse: [[Q⁻¹, 0], [0, 0]] + (−r, 1)(−r, 1)ᵀ/δ
+                    border[size] = 1.0
+                    if size:
+                        lam[:size] -= full * r
+                        np.negative(r, out=border[:size])
+                    grown = size + 1
+                    inverse[:grown, :grown] += np.multiply.outer(border[:grown], border[:grown] / delta)
+                    self._factored = None
+                    active[size], lam[size] = p, added + full
+                    block[size] = self.gram[p] if self.gram is not None else self.rows[p] @ self._transposed
+                    size = grown
+                    break
+                # a multiplier reaches zero first: drop its row and take the rest of the step
+                lam[:size] -= dual * r
+                added += dual
+                if delta > DEPENDENCE:
+                    violation -= dual * delta
+                size = self._drop(k, size)
+        return self._result("solved", iterations, size)
+
+    def _start(self, w: np.ndarray, start: np.ndarray) -> int:
+        """Load ``start`` as the active set and drop the most negative multiplier until none is; an empty set
+        if ``start`` is (nearly) dependent. Returns the size."""
+        size = start.size
+        factored = self._factored
+        # a warm start that moves a saturated plan, or a plan with no state constraint active, by one stage
+        # gives the rows of the last start again: the buffers still hold their factorization
+        if factored is None or factored.size != size or not (factored == start).all():
+            self._inverse[:] = 0.0
+            self._factored = None
+            if not size:
+                return 0
+            block = self.gram[start] if self.gram is not None else self.rows[start] @ self._transposed
+            # one LAPACK call: the Cholesky factor of the Gram block (its pivots are the squared distances of
+            # each row from the span of those before it) and the inverse
+            factor, inverse, info = scipy.linalg.lapack.dposv(block[:, start], self._identity[:size, :size],
+                                                              lower=1)
+            if info != 0 or factor.diagonal().min() ** 2 <= DEPENDENCE:
+                return 0
+            self._active[:size], self._block[:size], self._inverse[:size, :size] = start, block, inverse
+            self._factored = start
+        lam = self._multipliers
+        lam[:size] = self._inverse[:size, :size] @ w[start]
+        while size:
+            k = int(lam[:size].argmin())
+            if lam[k] >= 0.0:
+                break
+            size = self._drop(k, size)
+            lam[:size] = self._inverse[:size, :size] @ w[self._active[:size]]
+        return size
+
+    def _drop(self, k: int, size: int) -> int:
+        """Remove active row ``k`` (inverse downdated, the last row moved into its place); returns the new size."""
+        inverse, active, lam, block = self._inverse, self._active, self._multipliers, self._block
+        self._factored = None
+        column = inverse[:size, k].copy()
+        inverse[:size, :size] -= np.multiply.outer(column, column / column[k])
+        last = size - 1
+        if k != last:
+            inverse[k, :last] = inverse[last, :last]
+            inverse[:last, k] = inverse[:last, last]
+            inverse[k, k] = inverse[last, last]
+            active[k], lam[k], block[k] = active[last], lam[last], block[last]
+        inverse[last, :size] = 0.0
+        inverse[:size, last] = 0.0
+        return last
+
+    def _result(self, status: str, iterations: int, size: int) -> QPSolution:
+        active = self._active[:size].copy()
+        return QPSolution(status, iterations, active, self._multipliers[:size] @ self.rows[active])
+
+
 class LinearMPC:
-    """Linear MPC of a valve-controlled servo with current, pressure and stroke constraints (OSQP).
+    """Linear MPC of a valve-controlled servo with current, pressure and stroke constraints (exact dual active set).
 
     The controller keeps memory between samples (previous current, disturbance estimate, warm
     start): :meth:`reset` before reusing it for a new run. See the module docstring for the problem.
@@ -450,7 +653,7 @@ class LinearMPC:
         return np.linalg.inv(matrix)
 
     def _build(self) -> None:
-        """Assemble the condensed QP once and set up OSQP; :meth:`step` only updates ``l`` and ``u``."""
+        """Assemble the condensed QP once in least-distance form; :meth:`step` only evaluates its ``w``."""
         model, settings, horizon = self.model, self.settings, self.settings.horizon
         n = len(model.state_names)
         soft = np.array([model.state_names.index(name) for name in self.state_limits])
@@ -465,59 +668,81 @@ class LinearMPC:
         for k in range(1, horizon + 1):
             for j in range(k):
                 response[k, :, j] = powers[k - 1 - j] @ b[:, 0]
-        # predicted current u[k] − u_s = −K·ξ[k] + c[k]; predicted soft states x_j[k], k = 1 … N
+        # predicted current u[k] − u_s = −K·ξ[k] + c[k]; predicted soft states x_j[k], k = 1 … N (stage-major)
         current_rows = -np.einsum("i,kij->kj", gain[0], response[:horizon]) + np.eye(horizon)
         state_rows = response[1:, soft, :].reshape(-1, horizon)
-        self._current_free = -np.einsum("i,kij->kj", gain[0], np.array(powers[:horizon]))
-        self._state_free = np.array(powers[1:])[:, soft, :].reshape(-1, n + 1)
-        self._tail_free, self._tail_response, self._gain = powers[horizon], response[horizon], gain[0]
-        # preview: the stage costs k = 1 … N−1 about r[k] add −2·w_p·Δr[k]·∂p[k]/∂c, and the cost-to-go about
-        # the target of r[N] adds −2·δ[N]ᵀ·P·∂ξ[N]/∂c (δ[N]: that target's shift in ξ, linear in Δr[N])
-        self._position_response = response[1:horizon, model.position_index, :]
-        shift = self._target_map[:, -1]  # (x_s, u_s) per unit scaled position offset
-        self._terminal_preview = -2.0 * shift @ cost @ response[horizon]
-        self._state_target = np.kron(np.ones((horizon, 1)), np.eye(n)[soft])  # x_s of the soft states, per stage
-        self._deviation = np.zeros(n + 1)  # ξ[0], reused
-        count = soft.size
-        spread = np.kron(np.ones((horizon, 1)), np.eye(count))
-        matrix = np.block([[current_rows, np.zeros((horizon, count))],
-                           [state_rows, spread], [state_rows, -spread],
-                           [np.zeros((count, horizon)), np.eye(count)]])
-        matrix[np.abs(matrix) < 1e-12 * np.abs(matrix).max()] = 0.0  # round-off of Φᵏ, not structure
-        curvature = settings.weights.current + settings.weights.current_rate + float(b[:, 0] @ cost @ b[:, 0])
-        hessian = sp.diags(np.r_[np.full(horizon, 2.0 * curvature), np.zeros(count)], format="csc")
-        linear = np.r_[np.zeros(horizon), np.full(count, settings.soft_penalty)]
-        self._linear = linear
+        current_free = -np.einsum("i,kij->kj", gain[0], np.array(powers[:horizon]))
+        state_free = np.array(powers[1:])[:, soft, :].reshape(-1, n + 1)
 
+        # the sample's data v = (x, u[−1], d, scaled position offset of the reference, 1); the target
+        # (x_s, u_s) = T·(−d, offset) and ξ[0] = (x, u[−1]) − (x_s, u_s) are linear in v, and so are the
+        # free (c = 0) predictions of the currents and the soft states
+        target = np.zeros((n + 1, 2 * n + 3))
+        target[:, n + 1:2 * n + 1] = -self._target_map[:, :-1]
+        target[:, -2] = self._target_map[:, -1]
+        deviation = np.eye(n + 1, 2 * n + 3) - target
+        free_current = current_free @ deviation + target[n]
+        free_state = state_free @ deviation + np.tile(target[soft], (horizon, 1))
+
+        count = soft.size if settings.soft_constraints else 0  # slacks
+        spread = np.kron(np.ones((horizon, 1)), np.eye(soft.size))[:, :count]
+        zeros = np.zeros((horizon, count))
+        # one-sided rows M·z ≥ b over z = (c, ε): current above its low and below its high limit, each soft
+        # state likewise (relaxed by its slack), the slacks ≥ 0
+        matrix = np.block([[current_rows, zeros], [-current_rows, zeros], [state_rows, spread],
+                           [-state_rows, spread], [np.zeros((count, horizon)), np.eye(count)]])
         scale, origin = model.state_scale[soft], model.operating_state[soft]
         limits = np.array([self.state_limits[name] for name in self.state_limits])
-        self._state_low = np.tile((limits[:, 0] - origin) / scale, horizon)
-        self._state_high = np.tile((limits[:, 1] - origin) / scale, horizon)
-        self._current_bounds = (np.asarray(self.current_limits) - model.operating_current) / model.current_scale
-        rows = horizon * count
-        self._lower = np.r_[np.zeros(horizon + rows), np.full(rows, -np.inf), np.zeros(count)]
-        self._upper = np.r_[np.zeros(horizon), np.full(rows, np.inf), np.zeros(rows),
-                            np.full(count, np.inf if settings.soft_constraints else 0.0)]
+        low, high = (np.asarray(self.current_limits) - model.operating_current) / model.current_scale
+        self._current_bounds = (float(low), float(high))
+        bounds = np.r_[np.full(horizon, low), np.full(horizon, -high), np.tile((limits[:, 0] - origin) / scale, horizon),
+                       np.tile((origin - limits[:, 1]) / scale, horizon), np.zeros(count)]
+        data = np.vstack([-free_current, free_current, -free_state, free_state, np.zeros((count, 2 * n + 3))])
+
+        # cost h·Σc² + ρ·Σε + h·Σε² = ½zᵀ(2h·I)z + gᵀz: y = √(2h)·(z − z₀) with z₀ = −g/(2h) gives the
+        # least-distance form, rows M/√(2h) and w = b − M·z₀
+        curvature = 2.0 * (settings.weights.current + settings.weights.current_rate + float(b[:, 0] @ cost @ b[:, 0]))
+        self._root = math.sqrt(curvature)
+        slack_origin = -settings.soft_penalty / curvature
+        # y > this on a slack: softened by more than SLACK_TOLERANCE
+        self._slack_threshold = (SLACK_TOLERANCE - slack_origin) * self._root
+        data[:, -1] += bounds - matrix[:, horizon:] @ np.full(count, slack_origin)
+        norms = np.linalg.norm(matrix, axis=1)  # unit rows, so the solver takes w as it comes
+        self._qp = ActiveSetQP(matrix / norms[:, None], settings.solver.max_iter, settings.solver.tolerance)
+        # one product gives w and, in its last entry, the free first current
+        self._data_map = np.vstack([data * (self._root / norms)[:, None], free_current[0]])
+        # preview: the stage costs k = 1 … N−1 about r[k] add −2·w_p·Δr[k]·∂p[k]/∂c and the cost-to-go about
+        # the target of r[N] adds −2·δ[N]ᵀ·P·∂ξ[N]/∂c (δ[N]: that target's shift in ξ, linear in Δr[N]); the
+        # linear term g_c = G·Δr moves z₀ by −G·Δr/(2h)
+        shift = self._target_map[:, -1]  # (x_s, u_s) per unit scaled position offset
+        preview = np.column_stack([-2.0 * settings.weights.position * response[1:horizon, model.position_index].T,
+                                   -2.0 * shift @ cost @ response[horizon]])
+        self._preview_map = np.vstack([matrix[:, :horizon] @ preview * (self._root / curvature / norms)[:, None],
+                                       -preview[0] / curvature])
+
+        # warm start: an active row of stage k ≥ 1 is the same row of stage k − 1 one sample later, and an
+        # active row of the last stage stays (the plan's end repeated, as for a move at saturated current)
+        stride = np.r_[np.ones(2 * horizon, dtype=int), np.full(2 * horizon * soft.size, soft.size)]
+        stage = np.r_[np.tile(np.arange(horizon), 2), np.tile(np.repeat(np.arange(horizon), soft.size), 2)]
+        index = np.arange(stride.size)
+        self._slack_rows = np.arange(stride.size, stride.size + count)
+        self._successors = np.column_stack([np.r_[np.where(stage > 0, index - stride, -1), self._slack_rows],
+                                            np.r_[np.where(stage == horizon - 1, index, -1), np.full(count, -1)]])
         self._soft, self._sizes = soft, (n, horizon, count)
-        solver = settings.solver
-        self._solver = osqp.OSQP()
-        self._solver.setup(hessian, linear, sp.csc_matrix(matrix), self._lower, self._upper, verbose=False,
-                           warm_starting=True, polishing=solver.polishing, eps_abs=solver.eps_abs,
-                           eps_rel=solver.eps_rel, max_iter=solver.max_iter,
-                           check_termination=solver.check_termination,
-                           adaptive_rho_interval=solver.adaptive_rho_interval)
+        # the observer d ← d + L·(x − A·x[−1] − B·u[−1] − d) as L·x + this·(x[−1], u[−1], d)
+        gain = settings.disturbance_gain
+        self._observer = np.column_stack([-gain * model.state_matrix, -gain * model.input_matrix,
+                                          (1.0 - gain) * np.eye(n)])
 
     def reset(self) -> None:
-        """Forget the previous run: previous current = the operating current, disturbance estimate zero, cold start."""
-        n, horizon, count = self._sizes
-        self._previous_state: np.ndarray | None = None
-        self._previous_current = 0.0
-        self._disturbance = np.zeros(n)
-        # the dual of ε ≥ 0 is −ρ while no state constraint is active (OSQP: y < 0 on an active lower
-        # bound); starting ADMM there instead of at 0 saves it the thousand iterations of building up ρ
-        dual = np.zeros(self._lower.size)
-        dual[-count:] = -self.settings.soft_penalty
-        self._solver.warm_start(x=np.zeros(horizon + count), y=dual)
+        """Forget the previous run: previous current = the operating current, disturbance estimate zero, and a
+        start from the slack bounds as the active set (no state constraint relaxed)."""
+        n = self._sizes[0]
+        self._data = np.zeros(2 * n + 3)  # holds the last state and applied current between samples
+        self._data[-1] = 1.0
+        self._started = False
+        self._disturbance = self._data[n + 1:2 * n + 1]
+        self._active = self._slack_rows
 
     @property
     def disturbance(self) -> np.ndarray:
@@ -561,8 +786,8 @@ class LinearMPC:
         ParameterError
             A state of the wrong shape or not finite, a reference outside the position limits.
         MPCSolveError
-            A measured state outside hard state limits (``soft_constraints=False``), or any OSQP
-            status other than solved (primal infeasible with hard limits, iteration limit).
+            A measured state outside hard state limits, or hard state limits no current can meet
+            (``soft_constraints=False``), or the QP's iteration limit reached.
         """
         model = self.model
         n, horizon, count = self._sizes
@@ -570,70 +795,47 @@ class LinearMPC:
         # one sum catches any NaN or infinity at a fraction of the cost of np.isfinite(...).all()
         if measured.shape != (n,) or not math.isfinite(measured.sum()):
             raise ParameterError("state", state, f"{n} finite values ordered as {model.state_names}", OWNER)
-        require_in_range(OWNER, "reference", reference, *self.state_limits["position"], "m (the position limits)")
+        low, high = self.state_limits["position"]
+        if not low <= reference <= high:
+            require_in_range(OWNER, "reference", reference, low, high, "m (the position limits)")
         if not self.settings.soft_constraints:
             self._require_inside(measured)
         x = model.scaled(measured)
-        if self._previous_state is not None:
-            predicted = model.state_matrix @ self._previous_state + model.input_matrix * self._previous_current
-            self._disturbance += self.settings.disturbance_gain * (x - predicted - self._disturbance)
-        target_state, target_current = self._scaled_target(reference)
-        deviation = self._deviation
-        deviation[:n] = x - target_state
-        deviation[n] = self._previous_current - target_current
-        current_free = self._current_free @ deviation + target_current
-        state_free = self._state_free @ deviation + self._state_target @ target_state
-        rows = horizon * count
-        low, high = self._current_bounds
-        np.subtract(low, current_free, out=self._lower[:horizon])
-        np.subtract(high, current_free, out=self._upper[:horizon])
-        np.subtract(self._state_low, state_free, out=self._lower[horizon:horizon + rows])
-        np.subtract(self._state_high, state_free, out=self._upper[horizon + rows:horizon + 2 * rows])
-        if self.settings.preview:
+        data = self._data  # (last x, last applied current, d, ...) until overwritten here
+        if self._started:
+            self._disturbance[:] = self.settings.disturbance_gain * x + self._observer @ data[:2 * n + 1]
+        position = model.position_index
+        data[:n], data[-2] = x, (reference - model.operating_state[position]) / model.state_scale[position]
+        w = self._data_map @ data
+        if self.settings.preview and preview is not None:
             # without a preview the reference is taken as constant over the horizon: no linear term
-            shift = np.zeros(horizon) if preview is None else (
-                np.asarray(preview, dtype=float).ravel() - reference) / model.state_scale[model.position_index]
+            shift = (np.asarray(preview, dtype=float).ravel() - reference) / model.state_scale[position]
             if shift.shape != (horizon,) or not math.isfinite(shift.sum()):
                 raise ParameterError("preview", preview, f"{horizon} finite positions (m), one per stage", OWNER)
-            self._linear[:horizon] = (-2.0 * self.settings.weights.position * (shift[:-1] @ self._position_response)
-                                      + shift[-1] * self._terminal_preview)
-            self._solver.update(q=self._linear, l=self._lower, u=self._upper)
-        else:
-            self._solver.update(l=self._lower, u=self._upper)
-        result = self._solver.solve(raise_error=False)
-        info = result.info
-        if info.status_val != osqp.SolverStatus.OSQP_SOLVED:
-            reason = ("the hard state constraints cannot be met" if info.status_val in (
-                osqp.SolverStatus.OSQP_PRIMAL_INFEASIBLE, osqp.SolverStatus.OSQP_PRIMAL_INFEASIBLE_INACCURATE)
-                else "raise solver.max_iter or loosen its tolerances")
-            raise MPCSolveError(f"{OWNER}: OSQP returned '{info.status}' after {info.iter} iterations at state "
-                                f"{measured.tolist()} and reference {reference:g} m ({reason}); no current is returned")
-        # ADMM meets the bounds to eps_abs only: clip to the hard current limits
-        current = min(max(float(current_free[0] + result.x[0]), low), high)
-        self._shift_warm_start(result.x, result.y)
-        self._previous_state, self._previous_current = x, current
-        softened = tuple(model.state_names[j] for j, slack in zip(self._soft, result.x[horizon:])
-                         if slack > SLACK_TOLERANCE)
-        return MPCStep(current=model.operating_current + model.current_scale * current, status=info.status,
-                       iterations=info.iter, solve_time=info.solve_time, softened=softened)
-
-    def _shift_warm_start(self, primal: np.ndarray, dual: np.ndarray) -> None:
-        """Start the next solve from this solution advanced one sample, the last stage repeated.
-
-        Repeating (rather than zeroing) the last perturbation and multipliers makes the warm
-        start exact for a plan that stays on a constraint, such as a move at saturated current.
-        """
-        _, horizon, count = self._sizes
-        rows = horizon * count
-        primal, dual = primal.copy(), dual.copy()
-        tail = self._tail_free @ self._deviation + self._tail_response @ primal[:horizon]  # predicted ξ[N]
-        primal[:horizon - 1] = primal[1:horizon]
-        # c[N] for u[N] = u[N−1]: c = u[N−1] − u_s + K·ξ[N], u[N−1] − u_s being the last entry of ξ[N]
-        primal[horizon - 1] = tail[-1] + self._gain @ tail
-        dual[:horizon - 1] = dual[1:horizon]
-        for start in (horizon, horizon + rows):  # the two blocks of soft-state rows, stage-major
-            dual[start:start + rows - count] = dual[start + count:start + rows]
-        self._solver.warm_start(x=primal, y=dual)
+            w += self._preview_map @ shift
+        start = self._successors[self._active].ravel()
+        clock = time.perf_counter()
+        solution = self._qp.solve(w[:-1], start[start >= 0])
+        if solution.status != "solved":  # the shifted active set misled it: from scratch
+            solution = self._qp.solve(w[:-1], self._slack_rows)
+        elapsed = time.perf_counter() - clock
+        if solution.status != "solved":
+            reason = ("the hard state constraints cannot be met" if solution.status == "primal infeasible"
+                      else "raise solver.max_iter")
+            raise MPCSolveError(f"{OWNER}: the QP returned '{solution.status}' after {solution.iterations} "
+                                f"active-set changes at state {measured.tolist()} and reference {reference:g} m "
+                                f"({reason}); no current is returned")
+        self._active = solution.active
+        # the active set meets the hard current limits to the QP's tolerance: clip the round-off
+        low, high = self._current_bounds
+        current = min(max(float(w[-1]) + float(solution.primal[0]) / self._root, low), high)
+        data[n], self._started = current, True
+        softened = ()
+        if count and solution.primal[horizon:].max() > self._slack_threshold:
+            softened = tuple(model.state_names[j] for j, slack in zip(self._soft, solution.primal[horizon:])
+                             if slack > self._slack_threshold)
+        return MPCStep(current=model.operating_current + model.current_scale * current, status=solution.status,
+                       iterations=solution.iterations, solve_time=elapsed, softened=softened)
 
     def _require_inside(self, state: np.ndarray) -> None:
         """Raise :class:`~workbench.errors.MPCSolveError` for a measured state outside a hard state limit."""
@@ -644,5 +846,5 @@ class LinearMPC:
                                     f"[{low:g}, {high:g}] (soft_constraints=False); no current is returned")
 
 
-__all__ = ["Constraints", "DiscreteModel", "LinearMPC", "MPCLimits", "MPCSettings", "MPCStep", "MPCWeights",
-           "OSQPSettings"]
+__all__ = ["ActiveSetQP", "Constraints", "DiscreteModel", "LinearMPC", "MPCLimits", "MPCSettings", "MPCStep",
+           "MPCWeights", "QPSettings", "QPSolution"]
