@@ -14,7 +14,12 @@ import control
 import numpy as np
 
 from workbench.plants import (
-    AsymmetricCylinder, Fluid, FourWayValve, MassLoad, SecondOrderValve, ValveControlledServo,
+    AsymmetricCylinder,
+    Fluid,
+    FourWayValve,
+    MassLoad,
+    SecondOrderValve,
+    ValveControlledServo,
 )
 
 

@@ -20,8 +20,8 @@ way. Each tool is timed after one untimed warm-up run (median of the repeats). P
 from __future__ import annotations
 
 import math
-import warnings
 import time
+import warnings
 
 import control
 import numpy as np
@@ -31,7 +31,13 @@ from workbench.analysis import velocity_constant
 from workbench.analysis.closed_loop import connect
 from workbench.controllers import PID, AccelerationFeedback, ServoController, VelocityFeedForward
 from workbench.plants import (
-    AsymmetricCylinder, FirstOrderValve, Fluid, FourWayValve, MassLoad, SymmetricCylinder, ValveControlledServo,
+    AsymmetricCylinder,
+    FirstOrderValve,
+    Fluid,
+    FourWayValve,
+    MassLoad,
+    SymmetricCylinder,
+    ValveControlledServo,
 )
 from workbench.specs import GainMarginSpec, PhaseMarginSpec
 from workbench.tuning import CasadiTuner, Objective, Scenario, TuningProblem

@@ -4,9 +4,8 @@ from pathlib import Path
 
 import pytest
 
-from workbench.plants import FourWayValve, Fluid, MassLoad, SymmetricCylinder, ValveControlledServo
+from workbench.plants import Fluid, FourWayValve, MassLoad, SymmetricCylinder, ValveControlledServo
 from workbench.reproduction import load_example
-
 
 #: §7.1 base servo (rydberg_ch6-7.md §3.1 E1): Ap 2.5e-3, Mt 1500, Vt 1e-3, Kce 1e-11, Kqi 0.02, Kf 25 — built by
 #: the example script, so tests and the reproduction share one definition; keyword arguments go to the valve

@@ -1,7 +1,8 @@
 """The workbench command line: exit codes, outputs, results.json schema, atomic writes, bad input."""
 
+import contextlib
+import io
 import json
-import os
 import subprocess
 import sys
 from pathlib import Path
@@ -76,12 +77,13 @@ def test_low_leakage_variant_passes_with_exit_code_0(tmp_path):
     assert results["passed"] and all(s["passed"] for s in results["specs"] if s["hard"])
 
 
-def test_a_comparison_reaches_the_results_and_the_report(tmp_path):
+def test_a_comparison_reaches_the_results_and_the_report(reproduced_all):
     """The acceleration-feedback design compares its tuned gains with BSMC, linear and nonlinear MPC on the
-    nonlinear plant; the nonlinear MPC's current and pressures stay inside their limits."""
-    design = ROOT / "designs" / "rydberg_appendix1_acceleration_feedback.toml"
-    assert main(["tune", str(design), "-o", str(tmp_path), "--quiet"]) == 0
-    results = json.loads((tmp_path / "results.json").read_text())
+    nonlinear plant; the nonlinear MPC's current and pressures stay inside their limits. (Its run is the one
+    ``reproduce --all`` makes, which tunes the design as ``workbench tune`` does.)"""
+    folder = reproduced_all[1] / "rydberg_appendix1_acceleration_feedback"
+    results = json.loads((folder / "results.json").read_text())
+    assert results["passed"]  # `workbench tune` exits 0
     comparison = results["comparison"]
     nominal = [c["name"] for c in comparison["cases"] if not c["model_errors"]]
     assert nominal == ["sine", "trapezoid", "load_step"] and len(comparison["cases"]) == 3 + 4  # ±30 % plants
@@ -90,8 +92,8 @@ def test_a_comparison_reaches_the_results_and_the_report(tmp_path):
                for name, ratio in ratios.items() if name == "backstepping sliding mode")
     for row in (r for r in comparison["outcomes"] if r["controller"].startswith("nonlinear MPC")):
         assert row["peak_current_A"] <= 0.05 + 1e-9 and 0 < row["min_pressure_Pa"] < row["max_pressure_Pa"] < 21e6
-    page = (tmp_path / "index.html").read_text()
-    assert "Controllers compared on the nonlinear plant" in page and "linear MPC (OSQP, reference preview)" in page
+    page = (folder / "index.html").read_text()
+    assert "Controllers compared on the nonlinear plant" in page and "linear MPC (active-set QP, reference preview)" in page
     assert page.count("<svg") == 4 + 3  # the design's figures and one per comparison case
 
 
@@ -115,10 +117,22 @@ def test_size_prints_the_derivation(capsys):
     assert "A_p" in out and "K_sa" in out and "App. 1" in out
 
 
-def test_reproduce_all_json_rows_and_reports(capsys, tmp_path):
+@pytest.fixture(scope="module")
+def reproduced_all(tmp_path_factory):
+    """``workbench reproduce --all --json`` run once (the slowest command: every example and shipped design):
+    its exit code, output folder and printed rows."""
+    folder = tmp_path_factory.mktemp("reproductions")
+    printed = io.StringIO()
+    with contextlib.redirect_stdout(printed):
+        code = main(["reproduce", "--all", "--json", "--quiet", "-o", str(folder)])
+    return code, folder, printed.getvalue()
+
+
+def test_reproduce_all_json_rows_and_reports(reproduced_all):
     """Every reproduction prints its rows and writes its report (design files and example scripts alike)."""
-    assert main(["reproduce", "--all", "--json", "--quiet", "-o", str(tmp_path)]) == 0
-    rows = json.loads(capsys.readouterr().out)
+    code, tmp_path, printed = reproduced_all
+    assert code == 0
+    rows = json.loads(printed)
     assert {"rydberg_appendix1", "rydberg_appendix1_pressure_feedback", "rydberg_4_1_1"} <= set(rows)
     assert all(row["ok"] or row["note"] for table in rows.values() for row in table)
     assert sum(len(table) for table in rows.values()) >= 40

@@ -6,8 +6,8 @@ from pathlib import Path
 
 import pytest
 
-from workbench.reproduction import Comparison, run_example
 from workbench.report import render_example_html
+from workbench.reproduction import Comparison, run_example
 
 EXAMPLES = sorted((Path(__file__).parents[1] / "designs" / "examples").glob("*.py"))
 

@@ -21,6 +21,7 @@ from workbench.errors import (
     WorkbenchError,
 )
 
+
 def models() -> tuple[type, ...]:
     """The public building blocks, in the order an engineer assembles them (imported here: ``--help`` stays light)."""
     from workbench import controllers, plants
@@ -169,10 +170,22 @@ def _write_design_report(results: dict, directory: Path, terminal: Terminal) -> 
     terminal.progress(f"wrote {directory / 'index.html'} and {directory / 'results.json'}")
 
 
+#: the design-file section behind each stage of :func:`workbench.run.run_design`, by its progress line's start
+STAGE_KEYS = (("robust tuning", "monte_carlo.robust"), ("tuning", "tuner"), ("Monte Carlo", "monte_carlo"),
+              ("comparing", "comparison"), ("simulating the nonlinear step", "scenarios.step"))
+
+
+def _stage_key(progress: str) -> str:
+    """``"comparison (while comparing ...)"``: the section a run's last progress line is about (default scenarios)."""
+    key = next((key for start, key in STAGE_KEYS if progress.startswith(start)), "scenarios")
+    return f"{key} (while {progress})" if progress else key
+
+
 def command_run(arguments, terminal: Terminal, tune: bool) -> int:
     """``tune`` / ``analyse``: the report folder is checked before the run; a passing run whose numbers include a
     NaN or an impossible infinity is refused (:mod:`workbench.plausibility`), a failing one lists them as warnings
-    beside the design's own (:mod:`workbench.plants.sanity`) in the results, the report and on stderr."""
+    beside the design's own (:mod:`workbench.plants.sanity`) in the results, the report and on stderr. A solver
+    that gives up on the design's numbers is bad input naming the file and the section it was running."""
     from workbench.design import load_design
     from workbench.plausibility import implausible_numbers
     from workbench.report.folder import check_output_folder
@@ -184,7 +197,17 @@ def command_run(arguments, terminal: Terminal, tune: bool) -> int:
     if tune and not any(p.tunable for p in design.controller.parameters):
         raise DesignFileError(f"{design.source}: no controller parameter has bounds, so there is nothing to tune; "
                               "give a gain as { value = ..., bounds = [low, high] } or run `workbench analyse`")
-    results = finite_json(run_design(design, tune=tune, progress=terminal.progress))
+    stage = []
+
+    def progress(message: str) -> None:
+        stage.append(message)
+        terminal.progress(message)
+    try:
+        results = finite_json(run_design(design, tune=tune, progress=progress))
+    except DesignFileError:
+        raise
+    except WorkbenchError as error:  # a solver that gave up on this design's numbers: name the file and the section
+        raise DesignFileError(f"{design.source}: {_stage_key(stage[-1] if stage else '')}: {error}") from error
     implausible = implausible_numbers(results)
     if implausible and results["passed"]:
         raise ImplausibleResultError(f"{design.source}: the run would pass on {implausible[0]}"
@@ -230,10 +253,10 @@ def _reproductions() -> dict[str, Path]:
 def _reproduce(path: Path, directory: Path | None, terminal: Terminal) -> list[dict]:
     """The rows of one reproduction; with ``directory``, its report is written there too."""
     from workbench.design import load_design
-    from workbench.reproduction import run_example
     from workbench.report import write_example_report
-    from workbench.serialization import finite_json
+    from workbench.reproduction import run_example
     from workbench.run import run_design
+    from workbench.serialization import finite_json
     if path.suffix == ".py":
         report = run_example(path)
         if directory is not None:

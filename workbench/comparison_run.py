@@ -8,8 +8,14 @@ from __future__ import annotations
 
 from workbench.analysis import comparison as study
 from workbench.controllers import (
-    AdaptiveBacksteppingSlidingMode, BacksteppingSlidingMode, LinearMPC, MPCLimits, MPCSettings, MPCWeights,
-    NMPCSettings, NonlinearMPC,
+    AdaptiveBacksteppingSlidingMode,
+    BacksteppingSlidingMode,
+    LinearMPC,
+    MPCLimits,
+    MPCSettings,
+    MPCWeights,
+    NMPCSettings,
+    NonlinearMPC,
 )
 from workbench.design import ComparisonSettings, ContenderSettings, Design
 from workbench.errors import DesignFileError, WorkbenchError

@@ -20,7 +20,7 @@ from pathlib import Path
 
 from workbench import controllers, plants, specs
 from workbench.analysis.closed_loop import loop_points
-from workbench.errors import DesignFileError, WorkbenchError, shown
+from workbench.errors import DesignFileError, ParameterError, WorkbenchError, shown
 from workbench.plants.sanity import check_servo
 from workbench.sizing import (
     PositionServoRequirements,
@@ -28,7 +28,7 @@ from workbench.sizing import (
     size_position_servo,
 )
 from workbench.tuning.problem import Objective, Scenario, TuningProblem
-from workbench.units import UnitError, to_si
+from workbench.units import UnitError, check_unit, to_si
 
 #: SI unit of every numeric field a design file may set, per class
 UNITS = {
@@ -94,6 +94,8 @@ MAX_PUBLISHED = 200
 MAX_POSITIONS = 20            # operating positions; every one is a scenario of the tuner's NLP
 MAX_MULTISTART = 50           # extra tuner starts, each up to max_retries + 1 NLP solves
 MAX_RETRIES = 20
+MAX_TUNER_WORK = 120          # NLP solves × operating positions of a tune (about 0.3 s each), see _check_work
+MAX_DRAW_EVALUATIONS = 250    # certified Monte Carlo draws × operating positions (about 90 ms each)
 MAX_SEED = 2**32 - 1          # numpy's legacy seed range
 MAX_DURATION = 600.0          # s of a simulated scenario step or comparison case
 MAX_SAMPLES = 100_000         # samples of one sampled simulation (duration / sample time)
@@ -102,6 +104,10 @@ MAX_MODEL_ERRORS = 16
 MAX_HORIZON = 200             # MPC prediction steps
 MAX_SUBSTEPS = 50             # nonlinear MPC integration steps per sample
 MAX_MPC_STEPS = 20_000        # MPC solves in one comparison case (duration / sample time)
+#: work of one MPC over a whole comparison (steps × solve size, see _check_mpc_work), measured at about 0.2 ms a
+#: unit for the NMPC and 1 µs for the linear MPC; the shipped acceleration-feedback design uses 200 000 and 2.5e6
+#: (about 45 s and 4 s)
+MAX_MPC_WORK = {"linear_mpc": 25e6, "nonlinear_mpc": 250_000}
 #: comparison cases of continuous controllers are reported on a 1 ms grid (workbench.analysis.comparison)
 COMPARISON_GRID = 1e-3
 
@@ -151,9 +157,9 @@ class MonteCarloSettings:
     training_draws: int = 20
 
     PARAMETERS = ("bulk_modulus", "mass", "centre_leakage")
-    #: the largest counts a design file may ask for (a draw costs ~70 ms per position)
-    MAX_DRAWS = 100_000
-    MAX_TRAINING_DRAWS = 1_000
+    #: the largest counts a design file may ask for at one position (see MAX_DRAW_EVALUATIONS)
+    MAX_DRAWS = MAX_DRAW_EVALUATIONS
+    MAX_TRAINING_DRAWS = 35
 
 
 #: [[comparison.controllers]] kinds: their scalar keys with units (pairs and integers are read apart)
@@ -167,6 +173,12 @@ CONTENDER_KEYS = {
                    "disturbance_gain": ""},
     "nonlinear_mpc": {"sample_time": "s", "position_weight": "", "current_weight": "", "current_rate_weight": ""},
 }
+
+
+#: the class whose fields each kind's keys are
+CONTENDER_CLASSES = {"backstepping_sliding_mode": controllers.BacksteppingSlidingMode,
+                     "adaptive_backstepping_sliding_mode": controllers.AdaptiveBacksteppingSlidingMode,
+                     "linear_mpc": controllers.MPCSettings, "nonlinear_mpc": controllers.NMPCSettings}
 
 
 @dataclass(frozen=True)
@@ -328,7 +340,10 @@ class _Table:
         unknown = sorted(set(self.data) - self.used)
         if unknown:
             valid = sorted(self.used)
-            raise DesignFileError(f"{self.source}: unknown key {shown(self.key(unknown[0]))}; valid keys here: {valid}")
+            where = f"in [{self.path}]" if self.path else "at the top level"
+            name = (f"unknown key {shown(self.key(unknown[0]))}" if unknown[0].strip()
+                    else f"an empty key name {shown(unknown[0])} {where}")
+            raise DesignFileError(f"{self.source}: {name}; valid keys here: {valid}")
 
 
 def _build(cls, table: _Table, skip=(), **fixed):
@@ -346,8 +361,14 @@ def _build(cls, table: _Table, skip=(), **fixed):
 
 
 def _construct(cls, table: _Table, values: dict):
+    """``cls(**values)``; a refused parameter that is a key of ``table`` is named by its key path."""
     try:
         return cls(**values)
+    except ParameterError as error:
+        if error.name not in table.data:
+            raise DesignFileError(f"{table.source}: {table.path}: {error}") from error
+        raise DesignFileError(f"{table.source}: {table.key(error.name)} = {shown(error.value)} is invalid: must be "
+                              f"{error.valid} ({error.owner or cls.__name__})") from error
     except WorkbenchError as error:
         raise DesignFileError(f"{table.source}: {table.path}: {error}") from error
 
@@ -410,7 +431,10 @@ def _element(cls, table: _Table):
             inner = table.table(name)
             values[name] = inner.number("value", unit)
             if inner.has("bounds"):
-                bounds[name] = inner.pair("bounds", unit)
+                bounds[name] = low, high = inner.pair("bounds", unit)
+                if low <= high and not low <= values[name] <= high:
+                    raise inner.error("value", f"{values[name]:g} {unit} is outside its bounds [{low:g}, {high:g}] "
+                                               f"{unit}: the tuner starts inside them")
             inner.done()
         else:
             values[name] = table.number(name, unit)
@@ -470,6 +494,10 @@ def _check_loop_points(spec_list, controller, source: str) -> None:
 
 def _published(table: _Table) -> PublishedValue:
     unit = table.text("unit", default="")
+    try:
+        check_unit(unit)
+    except UnitError as error:
+        raise table.error("unit", str(error)) from error
     values = {"quantity": table.text("quantity"), "value": table.number("value", unit), "unit": unit,
               "tolerance": table.number("tolerance", "", 0.01), "note": table.text("note", default="")}
     table.done()
@@ -518,6 +546,7 @@ def parse_design(data: dict, source: str = "<design>", sha256: str = "") -> Desi
     tuner = _tuner(root.table("tuner", {}))
     monte_carlo_table = root.table("monte_carlo", None)
     monte_carlo = None if monte_carlo_table is None else _monte_carlo(monte_carlo_table)
+    _check_work(source, tuner, monte_carlo, len(positions))
     published = tuple(_published(t) for t in root.tables("published", MAX_PUBLISHED))
     comparison_table = root.table("comparison", None)
     comparison = None if comparison_table is None else _comparison(comparison_table, servo, controller, positions[0])
@@ -533,6 +562,7 @@ def parse_design(data: dict, source: str = "<design>", sha256: str = "") -> Desi
 #: the [requirements] key of each servo parameter the sanity checks judge (a [plant] key is "plant." + the path)
 REQUIREMENT_KEYS = {"fluid.bulk_modulus": "requirements.bulk_modulus",
                     "supply_pressure": "requirements.supply_pressure",
+                    "valve.rated_flow": "requirements.max_velocity: the rated flow A_p·max_velocity",
                     "valve.dynamics.bandwidth": "requirements.valve_dynamics.bandwidth",
                     "valve.dynamics.natural_frequency": "requirements.valve_dynamics.natural_frequency"}
 
@@ -614,6 +644,10 @@ def _contender(table: _Table) -> ContenderSettings:
     if not kind.endswith("_mpc"):
         values["switching"] = table.text("switching", ("tanh", "saturation"), "tanh")
     table.done()
+    for field in dataclasses.fields(CONTENDER_CLASSES[kind]):
+        required = field.default is dataclasses.MISSING and field.default_factory is dataclasses.MISSING
+        if required and field.name in values and values[field.name] is None:
+            raise table.error(field.name, "is required")
     return ContenderSettings(kind, name, {key: value for key, value in values.items() if value is not None})
 
 
@@ -635,7 +669,7 @@ def _comparison(table: _Table, servo, controller, position: float) -> Comparison
         raise table.error("model_errors", f"must be a list of at most {MAX_MODEL_ERRORS} [bulk modulus factor, "
                                           f"leakage factor] pairs, each factor in [{low:g}, {high:g}], "
                                           f"got {shown(errors)}")
-    settings = dataclasses.replace(settings, model_errors=tuple((float(b), float(l)) for b, l in errors))
+    settings = dataclasses.replace(settings, model_errors=tuple((float(bulk), float(leak)) for bulk, leak in errors))
     table.done()
     if (settings.sine, settings.trapezoid, settings.load_step) == (None, None, None):
         raise table.error("sine", "give at least one case: [comparison.sine], .trapezoid or .load_step")
@@ -652,12 +686,23 @@ MODEL_ERROR_RANGE = (0.1, 10.0)
 
 
 def _check_motion(table: _Table, settings: ComparisonSettings, servo, position: float) -> None:
-    """The sine and the trapezoid stay inside the stroke from ``position``; the load step comes before the end."""
+    """The sine and the trapezoid stay inside the stroke from ``position``, the trapezoid's move lasts at most
+    :data:`MAX_DURATION` (it may outlast its case); the load step comes before the end."""
     low, high = servo.actuator.position_range
     travels = {"sine.amplitude": (settings.sine, (-1, 1)), "trapezoid.distance": (settings.trapezoid, (1,))}
     for key, (case, signs) in travels.items():
         if case is not None and not all(low <= position + sign * case[0] <= high for sign in signs):
             raise table.error(key, f"{case[0]:g} m from x = {position:g} m leaves the stroke [{low:g}, {high:g}] m")
+    if settings.trapezoid is not None:
+        distance, velocity, acceleration, smoothing, duration = settings.trapezoid
+        if velocity > 0 and acceleration > 0:  # the profile itself refuses the others
+            peak = min(velocity, math.sqrt(abs(distance) * acceleration))
+            motion = abs(distance) / peak + peak / acceleration + smoothing
+            if not motion <= MAX_DURATION:
+                raise table.error("trapezoid.max_acceleration",
+                                  f"{distance:g} m at {velocity:g} m/s and {acceleration:g} m/s^2 (corners {smoothing:g} "
+                                  f"s) takes {motion:.3g} s; a move takes at most {MAX_DURATION:g} s: raise "
+                                  "max_velocity or max_acceleration")
     if settings.load_step is not None and not settings.load_step[1] < settings.load_step[2]:
         raise table.error("load_step.time", f"{settings.load_step[1]:g} s must come before the case's duration "
                                             f"{settings.load_step[2]:g} s")
@@ -672,7 +717,7 @@ def _check_timing(table: _Table, settings: ComparisonSettings, controller) -> No
     if controller.sampled:
         periods["controller.sample_time"] = (controller.sample_time, MAX_SAMPLES)
     for k, contender in enumerate(settings.controllers):
-        period = contender.values.get("sample_time", 2e-3 if contender.kind == "linear_mpc" else 5e-3)
+        period = _mpc_period(contender)
         if contender.kind.endswith("_mpc") and period > 0:  # the controller itself refuses a period <= 0
             periods[f"controllers[{k}].sample_time"] = (period, MAX_MPC_STEPS)
     cases = {"sine": settings.sine, "trapezoid": settings.trapezoid, "load_step": settings.load_step}
@@ -691,6 +736,36 @@ def _check_timing(table: _Table, settings: ComparisonSettings, controller) -> No
         if not settings.sine[1] < nyquist:
             raise table.error("sine.frequency", f"{settings.sine[1]:g} Hz is not below the Nyquist frequency "
                                                 f"{nyquist:g} Hz of {label}")
+    _check_mpc_work(table, settings, cases)
+
+
+def _mpc_period(contender: ContenderSettings) -> float:
+    """An MPC's sample time, s (the controllers' defaults: 2 ms linear, 5 ms nonlinear)."""
+    return contender.values.get("sample_time", 2e-3 if contender.kind == "linear_mpc" else 5e-3)
+
+
+def _check_mpc_work(table: _Table, settings: ComparisonSettings, cases: dict) -> None:
+    """Each MPC's solves over every case (the first motion case once more per model error), weighted by the size
+    of one solve, stay within :data:`MAX_MPC_WORK`: steps × horizon² (a condensed QP) for ``linear_mpc``, steps ×
+    horizon × substeps (multiple shooting) for ``nonlinear_mpc``."""
+    durations = [case[-1] for case in cases.values() if case is not None]
+    motion = next((case for name, case in cases.items() if name != "load_step" and case is not None), None)
+    durations += [(motion or settings.load_step)[-1]] * len(settings.model_errors)
+    for k, contender in enumerate(settings.controllers):
+        if not contender.kind.endswith("_mpc"):
+            continue
+        values, period = contender.values, _mpc_period(contender)
+        if not period > 0:
+            continue  # the controller itself refuses it
+        steps = sum(durations) / period
+        horizon, linear = values["horizon"], contender.kind == "linear_mpc"
+        size = horizon**2 if linear else horizon * values["substeps"]
+        most = MAX_MPC_WORK[contender.kind]
+        if steps * size > most:
+            shape = f"horizon² = {horizon}²" if linear else f"horizon × substeps = {horizon} × {values['substeps']}"
+            raise table.error(f"controllers[{k}]", f"{steps:.0f} MPC steps over the cases and model errors × {shape} "
+                                                   f"is {steps * size:.3g}; at most {most:.3g} (shorten the cases, "
+                                                   "lengthen sample_time or shrink the horizon)")
 
 
 def _monte_carlo(table: _Table) -> MonteCarloSettings:
@@ -712,6 +787,30 @@ def _monte_carlo(table: _Table) -> MonteCarloSettings:
     if not 0 < values["required_pass_rate"] <= 1:
         raise table.error("required_pass_rate", f"must be in (0, 1], got {values['required_pass_rate']!r}")
     return MonteCarloSettings(**values)
+
+
+def _check_work(source: str, tuner: TunerSettings, monte_carlo: MonteCarloSettings | None, positions: int) -> None:
+    """A tune makes at most :data:`MAX_TUNER_WORK` NLP solves × positions (every start, every retry, and with
+    robust tuning every re-tune) and a Monte Carlo study at most :data:`MAX_DRAW_EVALUATIONS` draw certificates
+    × positions (robust: the fresh draws twice and the training draws up to once per round), so that a run
+    stays within about a minute."""
+    from workbench.run import ROBUST_ROUNDS
+    robust = monte_carlo is not None and monte_carlo.robust
+    tunes = ROBUST_ROUNDS + 1 if robust else 1
+    work = (tuner.multistart + 1) * (tuner.max_retries + 1) * positions * tunes
+    if work > MAX_TUNER_WORK:
+        how = " with robust tuning" if robust else ""
+        raise DesignFileError(f"{source}: tuner.multistart = {tuner.multistart}, tuner.max_retries = "
+                              f"{tuner.max_retries} over {positions} position(s){how}: up to {work} NLP solves × "
+                              f"positions; at most {MAX_TUNER_WORK} (each solve takes about 0.3 s per position)")
+    if monte_carlo is None:
+        return
+    draws = monte_carlo.draws + (monte_carlo.draws + tunes * monte_carlo.training_draws if robust else 0)
+    if draws * positions > MAX_DRAW_EVALUATIONS:
+        training = f", monte_carlo.training_draws = {monte_carlo.training_draws} (robust)" if robust else ""
+        raise DesignFileError(f"{source}: monte_carlo.draws = {monte_carlo.draws}{training} over {positions} "
+                              f"position(s): {draws * positions} draw certificates; at most {MAX_DRAW_EVALUATIONS} "
+                              "(each takes about 90 ms)")
 
 
 def _check_nesting(data: dict, source: str) -> None:

@@ -58,7 +58,7 @@ class DesignFileError(WorkbenchError):
 
 
 class SolverError(ConvergenceError):
-    """A numerical solver gave up (CVODES ``CV_TOO_MUCH_WORK``, IPOPT, OSQP): names the solver, its status and the run.
+    """A numerical solver gave up (CVODES ``CV_TOO_MUCH_WORK``, IPOPT, an MPC QP): names the solver, its status and the run.
 
     Raised for well-formed designs whose numbers make the solve impossible within its bounded
     work (an extremely stiff plant, a resonance far above the simulated horizon's resolution), so

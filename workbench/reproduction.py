@@ -35,7 +35,7 @@ class Comparison:
         return self.rel_error is not None and self.rel_error <= self.tolerance
 
     @classmethod
-    def claim(cls, quantity: str, holds: bool, note: str) -> "Comparison":
+    def claim(cls, quantity: str, holds: bool, note: str) -> Comparison:
         """A source's qualitative claim checked on the model: published 1 (the claim), computed 1 if it holds."""
         return cls(quantity, 1.0, float(holds), "claim (1 = holds)", tolerance=0.0, note=note)
 

@@ -253,4 +253,4 @@ def provenance(source_sha256: str) -> dict:
             versions[name] = None
     return {"workbench": __version__, "python": platform.python_version(), "dependencies": versions,
             "design_sha256": source_sha256,
-            "created": datetime.datetime.now(datetime.timezone.utc).isoformat(timespec="seconds")}
+            "created": datetime.datetime.now(datetime.UTC).isoformat(timespec="seconds")}

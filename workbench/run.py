@@ -3,8 +3,8 @@
 from __future__ import annotations
 
 import dataclasses
+from collections.abc import Callable
 from dataclasses import dataclass
-from typing import Callable
 
 from workbench.design import Design, MonteCarloSettings
 from workbench.errors import WorkbenchError

@@ -17,7 +17,7 @@ from __future__ import annotations
 import math
 from dataclasses import dataclass, replace
 
-from workbench.plants import FourWayValve, Fluid, MassLoad, SymmetricCylinder, ValveControlledServo
+from workbench.plants import Fluid, FourWayValve, MassLoad, SymmetricCylinder, ValveControlledServo
 from workbench.plants.servo import MAXIMUM_SUPPLY_PRESSURE
 from workbench.plants.validation import require_in_range, require_non_negative, require_positive
 

@@ -91,6 +91,27 @@ def screen(text: str, unit: str) -> None:
             raise UnitError(f"{text!r}: an exponent may not itself be raised to a power (no exponent towers)", unit)
 
 
+@functools.cache
+def check_unit(unit: str) -> None:
+    """Refuse a unit that a value could not be converted to: one :func:`screen` refuses or pint cannot read.
+
+    Examples
+    --------
+    >>> check_unit("m^5/(N*s)")
+    >>> check_unit("9**9**9 Pa")
+    Traceback (most recent call last):
+    ...
+    workbench.units.UnitError: '9**9**9 Pa': an exponent may not itself be raised to a power (no exponent towers)
+    """
+    if unit in ("", "dB"):
+        return
+    screen(unit, unit)
+    try:
+        registry().Unit(unit)
+    except Exception as error:  # pint's parser raises many types (tokenize, syntax, undefined unit, ...)
+        raise UnitError(f"cannot read {unit!r} as a unit ({error})", unit) from error
+
+
 def to_si(value, unit: str) -> float:
     """``value`` (a number in SI, or a string with a unit) as a float in ``unit``.
 
@@ -118,6 +139,7 @@ def to_si(value, unit: str) -> float:
     """
     if isinstance(value, bool) or not isinstance(value, (int, float, str)):
         raise UnitError(f"expected a number or a string with a unit, got {type(value).__name__} {shown(value)}", unit)
+    check_unit(unit)
     if not isinstance(value, str):
         return _finite(value, value, unit)
     screen(value, unit)

@@ -30,7 +30,12 @@ from workbench.analysis.references import Step
 from workbench.analysis.simulation import simulate
 from workbench.controllers import PID, ServoController
 from workbench.plants import (
-    Fluid, FourWayValve, MassLoad, SecondOrderValve, SymmetricCylinder, ValveControlledServo,
+    Fluid,
+    FourWayValve,
+    MassLoad,
+    SecondOrderValve,
+    SymmetricCylinder,
+    ValveControlledServo,
 )
 from workbench.plants.ehs_thesis import LuGreFriction, LuGreServo
 from workbench.reproduction import Comparison
@@ -121,7 +126,7 @@ def ziegler_nichols_pid() -> ServoController:
                                    derivative_filter_time=derivative * period / 10))
 
 
-@functools.lru_cache(maxsize=None)
+@functools.cache
 def tuned_pid() -> ServoController:
     """PID on (19) by the CasADi tuner: least step-tracking error with A_m ≥ 6 dB and φ_m ≥ 45°."""
     start = ServoController(pid=PID(kp=100.0, ki=10.0, kd=100.0, derivative_filter_time=0.05,

@@ -28,12 +28,12 @@ from workbench.analysis.simulation import integrate_ode
 from workbench.plants import smooth
 from workbench.plants.actuators import SymmetricCylinder
 from workbench.plants.base import OperatingPoint
-from workbench.plants.flapper_nozzle_servo import FlapperNozzleForceServo, Pendulum
 from workbench.plants.flapper_nozzle import (
     ARMATURE_STIFFNESS_AS_PRINTED,
     ARMATURE_STIFFNESS_CORRECTED,
     FlapperNozzleValve,
 )
+from workbench.plants.flapper_nozzle_servo import FlapperNozzleForceServo, Pendulum
 from workbench.plants.transmission_line import TransmissionLine
 from workbench.reproduction import Comparison
 
@@ -52,7 +52,7 @@ NO_LOAD = Pendulum(mass=1e-9)
 HOLDING_FORCE, TARGET_FORCE, REFERENCE_TIME_CONSTANT = 200.0, 300.0, 0.010
 
 
-@functools.lru_cache(maxsize=None)
+@functools.cache
 def step_response(valve: FlapperNozzleValve, current: float = STEP_CURRENT, duration: float = 0.03,
                   samples: int = 3001) -> tuple[np.ndarray, np.ndarray]:
     """Nonlinear response from the null state to a current step (CVODES BDF, scaled states; cached).
@@ -70,7 +70,7 @@ def step_response(valve: FlapperNozzleValve, current: float = STEP_CURRENT, dura
     return time, np.column_stack([valve.outputs(s, step_input) for s in states.T])
 
 
-@functools.lru_cache(maxsize=None)
+@functools.cache
 def piston_step_response(valve: FlapperNozzleValve, current: float = STEP_CURRENT, duration: float = 0.05,
                          samples: int = 501) -> tuple[np.ndarray, np.ndarray]:
     """Fig. 3 with the piston: the current step on valve + Table 1 lines + cylinder, unloaded (cached).
@@ -298,7 +298,7 @@ class ForceTest(NamedTuple):
     inversion: FlowInversionForceLaw
 
 
-@functools.lru_cache(maxsize=None)
+@functools.cache
 def force_test() -> ForceTest:
     """The :class:`ForceTest` (cached)."""
     servo = FlapperNozzleForceServo(valve=FlapperNozzleValve.table_1(ARMATURE_STIFFNESS_CORRECTED),
@@ -308,7 +308,7 @@ def force_test() -> ForceTest:
     return ForceTest(servo, start, gains, flow_inversion_law(servo, start, gains))
 
 
-@functools.lru_cache(maxsize=None)
+@functools.cache
 def force_control_runs() -> dict[str, tuple[np.ndarray, np.ndarray]]:
     """The force tests of :func:`force_test` (cached), by name: PI on the 200 → 300 N step, and PI and the
     flow-inversion law on the filtered step (:func:`force_loop_response` outputs)."""

@@ -34,7 +34,13 @@ from workbench.analysis.tracking import SmoothedTrapezoidalProfile, simulate_tra
 from workbench.controllers import PID, ServoController
 from workbench.controllers.sliding_mode import BacksteppingSlidingMode
 from workbench.plants import (
-    AsymmetricCylinder, Fluid, FourWayValve, MassLoad, StaticValve, SymmetricCylinder, ValveControlledServo,
+    AsymmetricCylinder,
+    Fluid,
+    FourWayValve,
+    MassLoad,
+    StaticValve,
+    SymmetricCylinder,
+    ValveControlledServo,
 )
 from workbench.plants.manipulator_joint import HystereticSecondOrderValve, SweptRotaryActuator, load_force_dynamics
 from workbench.reproduction import Comparison
@@ -164,7 +170,7 @@ def classic_form_error(voltage: float, halved: bool) -> float:
     return abs(classic - (rates[2] - rates[3])) / abs(classic)
 
 
-@functools.lru_cache(maxsize=None)
+@functools.cache
 def open_loop_response(servo: ValveControlledServo, voltage: float = STEP_VOLTAGE, duration: float = STEP_DURATION,
                        samples: int = 201) -> tuple[np.ndarray, np.ndarray]:
     """Times (s) and states (rows, ``servo.state_names``) after a valve step ``u = voltage`` from rest at
@@ -205,7 +211,7 @@ def closed_form_velocity(voltage: float = STEP_VOLTAGE) -> float:
     return (-b + math.sqrt(b * b - 4 * a * a * c)) / (2 * a * a)
 
 
-@functools.lru_cache(maxsize=None)
+@functools.cache
 def tuned_pid(servo: ValveControlledServo | None = None) -> ServoController:
     """PID on the joint position, CasADi-tuned for A_m ≥ 6 dB and φ_m ≥ 45° at mid-stroke, |u| ≤ U_MAX (cached).
 
@@ -245,7 +251,7 @@ def with_errors(servo: ValveControlledServo, bulk_modulus: float, leakage: float
                    actuator=replace(servo.actuator, internal_leakage=servo.actuator.internal_leakage * leakage))
 
 
-@functools.lru_cache(maxsize=None)
+@functools.cache
 def bsmc_tuning() -> RolloutResult:
     """:data:`ROLLOUT` tuning k₁, k₂, k₃ of the BSMC on the joint's sine from :data:`HAND_GAINS` (cached).
 
@@ -265,14 +271,14 @@ def bsmc(name: str) -> BacksteppingSlidingMode:
     return BacksteppingSlidingMode(model=cylinder_joint(), reference=PROFILES[name], **gains)
 
 
-@functools.lru_cache(maxsize=None)
+@functools.cache
 def bsmc_response(name: str, bulk_modulus: float = 1.0, leakage: float = 1.0) -> TimeResponse:
     """The tuned BSMC tracking profile ``name`` on the joint with the plant's βe and leakage scaled (cached)."""
     return simulate_tracking(with_errors(cylinder_joint(), bulk_modulus, leakage), bsmc(name), DURATIONS[name],
                              output_interval=1e-3)
 
 
-@functools.lru_cache(maxsize=None)
+@functools.cache
 def pid_response(name: str) -> TimeResponse:
     """The tuned PID (:func:`tuned_pid`) tracking profile ``name`` on the joint (cached)."""
     servo = cylinder_joint()

@@ -32,7 +32,11 @@ from workbench.controllers import PID, ServoController
 from workbench.plants import FourWayValve, MassLoad, SecondOrderValve
 from workbench.plants.fluid_properties import MIL_PRF_5606H_LIMIT
 from workbench.plants.rotary_vane import (
-    DoubleVaneActuator, RotaryVaneChannel, ScaledVaneModel, load_pressure_linearization, null_point,
+    DoubleVaneActuator,
+    RotaryVaneChannel,
+    ScaledVaneModel,
+    load_pressure_linearization,
+    null_point,
     vane_displacement,
 )
 from workbench.reproduction import Comparison
@@ -86,7 +90,7 @@ def loop_plant(temperature: float, angle: float = 0.0) -> control.StateSpace:
     return load_pressure_linearization(servo, null_point(servo, angle))
 
 
-@functools.lru_cache(maxsize=None)
+@functools.cache
 def tuned_pid() -> ServoController:
     """PID on the pot angle, tuned by the CasADi tuner for A_m ≥ 6 dB and φ_m ≥ 45° at −54, 40 and 135 °C
     (largest loop gain), the current clamped at the valve's 10 mA (cached)."""

@@ -33,7 +33,7 @@ def servo(k: float) -> ValveControlledServo:
         load=MassLoad(mass=MASS), fluid=Fluid(bulk_modulus=BULK), supply_pressure=21e6)
 
 
-@functools.lru_cache(maxsize=None)
+@functools.cache
 def resonance_ratio(k: float, positions: tuple[float, ...]) -> np.ndarray:
     """ωh/ωh,min = √(K_h(xp)/K_h,min) at ``positions`` (m)."""
     plant = servo(k)

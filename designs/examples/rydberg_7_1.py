@@ -11,7 +11,7 @@ import math
 
 from workbench.analysis import analyse_loop, analyse_position_loop, gain_margin
 from workbench.controllers import PID, ServoController, VelocityFeedback
-from workbench.plants import FourWayValve, Fluid, MassLoad, SymmetricCylinder, ValveControlledServo
+from workbench.plants import Fluid, FourWayValve, MassLoad, SymmetricCylinder, ValveControlledServo
 from workbench.reproduction import Comparison
 
 AREA, FLOW_GAIN, AMPLIFIER, TRANSDUCER = 2.5e-3, 0.02, 0.1, 25.0

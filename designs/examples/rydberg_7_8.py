@@ -92,7 +92,7 @@ def velocity_overshoot(servo: LeverServo, position: float) -> float:
     return float(y.max() / y[-1] - 1.0)
 
 
-@functools.lru_cache(maxsize=None)
+@functools.cache
 def simulated_velocity_step(max_load_pressure: float) -> tuple[np.ndarray, np.ndarray]:
     """Time (s) and normalised piston velocity of the pLmax design on the nonlinear model.
 

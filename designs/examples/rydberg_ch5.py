@@ -143,7 +143,10 @@ def scheduling_rows() -> list[Comparison]:
         omega, delta = drive.resonance(point)
         readings.append((omega, delta, AMPLIFIER * TRANSDUCER * velocity_dc_gain(drive.linearize(point))))
     (w1, d1, k1), (w2, d2, k2) = readings
-    margin = lambda omega, delta, k_v: 2 * delta * omega / k_v   # Am = 2δhωh/Kv as a gain ratio, (4-25)
+
+    def margin(omega, delta, k_v):
+        return 2 * delta * omega / k_v   # Am = 2δhωh/Kv as a gain ratio, (4-25)
+
     scheduled = margin(w2, d2, k2 * VARIABLE_SETTING) / margin(w1, d1, k1)
     unscheduled = margin(w2, d2, k2) / margin(w1, d1, k1)
     tolerance = 2 * neglected_term(variable) + 1e-3

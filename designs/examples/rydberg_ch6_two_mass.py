@@ -26,12 +26,17 @@ import math
 import numpy as np
 
 from workbench.analysis import connect, evaluate
-from workbench.controllers import PID, ServoController
-from workbench.plants import FourWayValve, Fluid, MassLoad, RotaryActuator, SymmetricCylinder
-from workbench.plants.compliant_servo import (
-    CompliantServo, FlexibleCoupling, FlexibleMounting, SeriesSprings, load_feedback, oscillatory,
-)
 from workbench.analysis.closed_loop import siso
+from workbench.controllers import PID, ServoController
+from workbench.plants import Fluid, FourWayValve, MassLoad, RotaryActuator, SymmetricCylinder
+from workbench.plants.compliant_servo import (
+    CompliantServo,
+    FlexibleCoupling,
+    FlexibleMounting,
+    SeriesSprings,
+    load_feedback,
+    oscillatory,
+)
 from workbench.reproduction import Comparison
 
 SCALE = 1e4                       # kg and N/m per caption unit (rad/s unchanged)

@@ -88,7 +88,7 @@ def comparisons() -> list[Comparison]:
 SINE_AMPLITUDE, SINE_FREQUENCY, SINE_CENTRE = 0.01, 2 * math.pi, 0.2  # m, rad/s (1 Hz), m: not given in §9.2
 
 
-@functools.lru_cache(maxsize=None)
+@functools.cache
 def sine_responses() -> dict:
     """Nonlinear §7.1 servo following a 1 Hz sine command, without and with Gff = s/Kv (ωf = 1000 rad/s)."""
     section = _section_7_1()

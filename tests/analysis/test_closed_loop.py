@@ -8,7 +8,12 @@ from scipy.optimize import brentq
 
 from workbench.analysis import analyse_loop, analyse_position_loop, evaluate, gain_margin
 from workbench.controllers import (
-    PID, AccelerationFeedback, PressureFeedback, ServoController, VelocityFeedback, VelocityFeedForward,
+    PID,
+    AccelerationFeedback,
+    PressureFeedback,
+    ServoController,
+    VelocityFeedback,
+    VelocityFeedForward,
 )
 
 # §7.1 servo (rydberg_ch6-7.md §3.1 E1): Ap, Kqi, Kce, ωh, δh; Bp = 0, static valve

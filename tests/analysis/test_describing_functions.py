@@ -13,8 +13,14 @@ import pytest
 
 from workbench.analysis import analyse_position_loop, position_loop
 from workbench.analysis.describing_functions import (
-    CoulombFriction, DeadBand, Saturation, Threshold, numerical_describing_function, play_operator,
-    predict_limit_cycle, predict_limit_cycles,
+    CoulombFriction,
+    DeadBand,
+    Saturation,
+    Threshold,
+    numerical_describing_function,
+    play_operator,
+    predict_limit_cycle,
+    predict_limit_cycles,
 )
 from workbench.errors import ParameterError
 

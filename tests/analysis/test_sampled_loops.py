@@ -108,7 +108,7 @@ def test_sensitivity_peak_at_nyquist_is_the_end_value(appendix1_servo, point):
     """At 1.8× the book's gain (Ts = 0.1 s) the locus comes closest to −1 at z = −1 (L = −0.95): the peak is
     1/|1 + L(−1)| = 20.8 at ω = π/Ts exactly, the end of the axis."""
     loop = sampled(appendix1_servo, point, 0.1, 1.8 * BOOK_KP).loop.open_loop
-    value, omega = peak(loop, lambda l: 1.0 / abs(1.0 + l))
+    value, omega = peak(loop, lambda value: 1.0 / abs(1.0 + value))
     assert omega == math.pi / 0.1
     assert value == pytest.approx(1.0 / abs(1.0 + complex(control.evalfr(loop, -1.0))), rel=1e-12)
 

@@ -8,8 +8,14 @@ import pytest
 
 from workbench.analysis import evaluate
 from workbench.controllers import (
-    PID, AccelerationFeedback, AccelerationFeedForward, PreFilter, PressureFeedback, ServoController,
-    VelocityFeedback, VelocityFeedForward,
+    PID,
+    AccelerationFeedback,
+    AccelerationFeedForward,
+    PreFilter,
+    PressureFeedback,
+    ServoController,
+    VelocityFeedback,
+    VelocityFeedForward,
 )
 from workbench.errors import ParameterError
 

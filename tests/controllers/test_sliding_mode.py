@@ -15,18 +15,26 @@ import numpy as np
 import pytest
 
 from workbench.analysis import analyse_loop
-from workbench.analysis.references import Constant, Sine, Step, TrapezoidalProfile
 from workbench.analysis.comparison import with_model_errors
+from workbench.analysis.references import Constant, Sine, Step, TrapezoidalProfile
 from workbench.analysis.simulation import TimeResponse, simulate
 from workbench.analysis.tracking import (
-    SmoothedTrapezoidalProfile, simulate_tracking, tracking_metrics,
+    SmoothedTrapezoidalProfile,
+    simulate_tracking,
+    tracking_metrics,
 )
 from workbench.controllers import PID, AccelerationFeedback, ServoController
 from workbench.controllers.adaptive_sliding_mode import AdaptiveBacksteppingSlidingMode
 from workbench.controllers.sliding_mode import BacksteppingSlidingMode, force_rate_terms, reference_derivatives
 from workbench.errors import ParameterError
 from workbench.plants import (
-    FirstOrderValve, Fluid, FourWayValve, MassLoad, SymmetricCylinder, ThreeWayValve, ValveControlledServo,
+    FirstOrderValve,
+    Fluid,
+    FourWayValve,
+    MassLoad,
+    SymmetricCylinder,
+    ThreeWayValve,
+    ValveControlledServo,
 )
 from workbench.reproduction import load_example
 

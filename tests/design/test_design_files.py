@@ -125,7 +125,7 @@ def test_malformed_design_names_the_problem(path, value, message):
     (b"[design\nname = 1", "TOML syntax error"),
     (b"name = 'x'", "design: is required"),
     (b"[design]\nname = 'x'\n", "exactly one of [requirements]"),
-    ("[design]\nname = 'x'\n[plant]\nsupply_pressure = '1 bar'\n".encode(), "plant.valve: is required"),
+    (b"[design]\nname = 'x'\n[plant]\nsupply_pressure = '1 bar'\n", "plant.valve: is required"),
 ])
 def test_broken_files_give_a_clear_error(tmp_path, content, message):
     path = tmp_path / "broken.toml"

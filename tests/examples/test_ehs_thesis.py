@@ -12,12 +12,11 @@ import control
 import numpy as np
 import pytest
 
-from workbench.plants.checks import assert_exact_jacobian_matches_finite_differences
-
 from workbench.analysis import gain_margin, static_gain
 from workbench.analysis.references import Step
 from workbench.analysis.simulation import simulate
 from workbench.errors import ParameterError
+from workbench.plants.checks import assert_exact_jacobian_matches_finite_differences
 from workbench.plants.ehs_thesis import LuGreServo
 from workbench.tuning import rydberg_proportional
 

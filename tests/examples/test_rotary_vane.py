@@ -14,16 +14,22 @@ import control
 import numpy as np
 import pytest
 
-from workbench.plants.checks import assert_exact_jacobian_matches_finite_differences
-
 from workbench.analysis import evaluate
 from workbench.errors import OperatingPointError, ParameterError
 from workbench.plants import Fluid, MassLoad, StaticValve, SymmetricCylinder, ThreeWayValve, ValveControlledServo
+from workbench.plants.checks import assert_exact_jacobian_matches_finite_differences
 from workbench.plants.fluid_properties import (
-    MIL_PRF_5606H_LIMIT, MIL_PRF_5606H_PRODUCT_A, MIL_PRF_5606H_PRODUCT_B, ViscosityTable, fluid_at,
+    MIL_PRF_5606H_LIMIT,
+    MIL_PRF_5606H_PRODUCT_A,
+    MIL_PRF_5606H_PRODUCT_B,
+    ViscosityTable,
+    fluid_at,
 )
 from workbench.plants.rotary_vane import (
-    DoubleVaneActuator, ScaledVaneModel, load_pressure_linearization, null_point,
+    DoubleVaneActuator,
+    ScaledVaneModel,
+    load_pressure_linearization,
+    null_point,
     vane_displacement,
 )
 

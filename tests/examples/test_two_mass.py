@@ -8,19 +8,30 @@ from dataclasses import replace
 import numpy as np
 import pytest
 
-from workbench.plants.checks import assert_exact_jacobian_matches_finite_differences
-
 from workbench.analysis import analyse_loop, connect, evaluate
 from workbench.analysis.references import Step
 from workbench.analysis.simulation import simulate
 from workbench.controllers import PID, ServoController
 from workbench.errors import ParameterError
 from workbench.plants import (
-    AsymmetricCylinder, FirstOrderValve, Fluid, FourWayValve, MassLoad, RotaryActuator, SecondOrderValve,
-    SymmetricCylinder, ThreeWayValve,
+    AsymmetricCylinder,
+    FirstOrderValve,
+    Fluid,
+    FourWayValve,
+    MassLoad,
+    RotaryActuator,
+    SecondOrderValve,
+    SymmetricCylinder,
+    ThreeWayValve,
 )
+from workbench.plants.checks import assert_exact_jacobian_matches_finite_differences
 from workbench.plants.compliant_servo import (
-    CompliantServo, FlexibleCoupling, FlexibleMounting, SeriesSprings, load_feedback, oscillatory,
+    CompliantServo,
+    FlexibleCoupling,
+    FlexibleMounting,
+    SeriesSprings,
+    load_feedback,
+    oscillatory,
 )
 from workbench.plants.servo import ValveControlledServo
 

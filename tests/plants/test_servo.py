@@ -13,12 +13,21 @@ import pytest
 from scipy.linalg import expm
 
 from workbench.analysis import evaluate
+from workbench.plants import (
+    AsymmetricCylinder,
+    FirstOrderValve,
+    Fluid,
+    FourWayValve,
+    MassLoad,
+    RotaryActuator,
+    SecondOrderValve,
+    StaticValve,
+    SymmetricCylinder,
+    ThreeWayValve,
+    ValveControlledServo,
+)
 from workbench.plants.checks import assert_exact_jacobian_matches_finite_differences
 from workbench.reproduction import load_example
-from workbench.plants import (
-    AsymmetricCylinder, FirstOrderValve, Fluid, FourWayValve, MassLoad, RotaryActuator, SecondOrderValve,
-    StaticValve, SymmetricCylinder, ThreeWayValve, ValveControlledServo,
-)
 
 FLUID = Fluid(bulk_modulus=1.2e9)
 

@@ -7,7 +7,13 @@ import pytest
 
 from workbench.errors import OperatingPointError, ParameterError
 from workbench.plants import (
-    AsymmetricCylinder, Fluid, FourWayValve, MassLoad, SymmetricCylinder, ThreeWayValve, ValveControlledServo,
+    AsymmetricCylinder,
+    Fluid,
+    FourWayValve,
+    MassLoad,
+    SymmetricCylinder,
+    ThreeWayValve,
+    ValveControlledServo,
 )
 
 SUPPLY = 21e6        # Pa, Rydberg Appendix 1

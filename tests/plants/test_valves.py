@@ -9,12 +9,15 @@ import casadi as ca
 import control
 import numpy as np
 import pytest
-from hypothesis import given, settings, strategies as st
+from hypothesis import given, settings
+from hypothesis import strategies as st
 from scipy.optimize import minimize_scalar
 
 from workbench.plants import FirstOrderValve, FourWayValve, SecondOrderValve, ThreeWayValve
 from workbench.plants.efficiency import (
-    OPTIMAL_LOAD_PRESSURE_RATIO, fixed_pump_efficiency, variable_pump_efficiency,
+    OPTIMAL_LOAD_PRESSURE_RATIO,
+    fixed_pump_efficiency,
+    variable_pump_efficiency,
 )
 
 # Synthetic consistency fixture, rydberg_ch1-3.md §3.4

@@ -20,7 +20,12 @@ from scipy import signal
 from workbench.errors import WorkbenchError
 from workbench.report import render_html, write_report
 from workbench.report.figures import (
-    bode_figure, figure_svg, nyquist_figure, report_figures, step_figure, stiffness_figure,
+    bode_figure,
+    figure_svg,
+    nyquist_figure,
+    report_figures,
+    step_figure,
+    stiffness_figure,
 )
 
 OMEGA_H, DELTA_H, K_V = 94.3, 0.127, 12.0

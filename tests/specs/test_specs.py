@@ -12,8 +12,18 @@ from workbench.controllers import PID, PressureFeedback, ServoController
 from workbench.errors import ParameterError
 from workbench.plants import FirstOrderValve
 from workbench.specs import (
-    BandwidthSpec, CavitationSpec, DampingSpec, DiskMarginSpec, DynamicComplianceSpec, GainMarginSpec,
-    MaximumBandwidthSpec, OvershootSpec, PeakCurrentSpec, PhaseMarginSpec, SensitivityPeakSpec, StaticStiffnessSpec,
+    BandwidthSpec,
+    CavitationSpec,
+    DampingSpec,
+    DiskMarginSpec,
+    DynamicComplianceSpec,
+    GainMarginSpec,
+    MaximumBandwidthSpec,
+    OvershootSpec,
+    PeakCurrentSpec,
+    PhaseMarginSpec,
+    SensitivityPeakSpec,
+    StaticStiffnessSpec,
     VelocityErrorSpec,
 )
 from workbench.tuning import Scenario

@@ -9,7 +9,13 @@ from workbench.analysis import analyse_loop
 from workbench.controllers import PID, AccelerationFeedback, PressureFeedback, ServoController
 from workbench.errors import ParameterError
 from workbench.plants import (
-    AsymmetricCylinder, FirstOrderValve, Fluid, FourWayValve, MassLoad, SymmetricCylinder, ValveControlledServo,
+    AsymmetricCylinder,
+    FirstOrderValve,
+    Fluid,
+    FourWayValve,
+    MassLoad,
+    SymmetricCylinder,
+    ValveControlledServo,
 )
 from workbench.specs import BandwidthSpec, GainMarginSpec, PhaseMarginSpec, StaticStiffnessSpec
 from workbench.tuning import CasadiTuner, Scenario, TuningProblem, TuningResult

@@ -13,8 +13,13 @@ from workbench.analysis import analyse_loop, analyse_position_loop, gain_margin
 from workbench.errors import ParameterError
 from workbench.plants import FirstOrderValve, MassLoad
 from workbench.tuning.rules import (
-    critical_gain, rydberg_pressure_feedback, rydberg_proportional, rydberg_velocity_acceleration, takahashi,
-    worst_case_point, ziegler_nichols,
+    critical_gain,
+    rydberg_pressure_feedback,
+    rydberg_proportional,
+    rydberg_velocity_acceleration,
+    takahashi,
+    worst_case_point,
+    ziegler_nichols,
 )
 
 KF = 10.0      # V/m, Appendix-1 transducer

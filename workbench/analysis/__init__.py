@@ -1,13 +1,26 @@
 """Analysis of linearized servo loops: margins, bandwidth, stiffness, error budgets, simulation."""
 
 from workbench.analysis.closed_loop import (
-    ClosedLoop, LoopAnalysis, LoopMargins, analyse_loop, analyse_plant_loop, closed_loop, connect, loop_points,
-    static_gain, velocity_constant,
+    ClosedLoop,
+    LoopAnalysis,
+    LoopMargins,
+    analyse_loop,
+    analyse_plant_loop,
+    closed_loop,
+    connect,
+    loop_points,
+    static_gain,
+    velocity_constant,
 )
 from workbench.analysis.frequency import GainMargin, PhaseMargin, bandwidth, evaluate, gain_margin, phase_margin
 from workbench.analysis.position_loop import (
-    ErrorBudget, analyse_position_loop, error_budget, position_loop, proportional_controller,
-    threshold_current_for_error, threshold_position_error,
+    ErrorBudget,
+    analyse_position_loop,
+    error_budget,
+    position_loop,
+    proportional_controller,
+    threshold_current_for_error,
+    threshold_position_error,
 )
 
 __all__ = [

@@ -28,8 +28,15 @@ import numpy as np
 from scipy.optimize import minimize_scalar
 
 from workbench.analysis.frequency import (
-    POINTS_PER_DECADE, GainMargin, PhaseMargin, bandwidth, continuous_poles_and_zeros, evaluate, gain_margin,
-    phase_margin, sample_time,
+    POINTS_PER_DECADE,
+    GainMargin,
+    PhaseMargin,
+    bandwidth,
+    continuous_poles_and_zeros,
+    evaluate,
+    gain_margin,
+    phase_margin,
+    sample_time,
 )
 from workbench.controllers.blocks import PID
 from workbench.controllers.protocol import Controller
@@ -37,8 +44,8 @@ from workbench.controllers.servo_controller import ServoController
 from workbench.plants.base import OperatingPoint
 from workbench.plants.modes import pole_pair_near
 from workbench.plants.servo import ValveControlledServo
-from workbench.plants.valve_dynamics import StaticValve
 from workbench.plants.validation import require_current_input
+from workbench.plants.valve_dynamics import StaticValve
 
 
 def _renamed(system: control.StateSpace, inputs=None, outputs=None) -> control.StateSpace:

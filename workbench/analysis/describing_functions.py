@@ -22,8 +22,8 @@ the stable one.
 from __future__ import annotations
 
 import math
-from dataclasses import dataclass
 from collections.abc import Callable
+from dataclasses import dataclass
 from typing import Protocol
 
 import control
@@ -350,7 +350,7 @@ def _real_intersections(loop: control.StateSpace, describing_function: Describin
     found = []
     for omega in real_axis_crossings(loop):
         value = evaluate(loop, omega)[0].real
-        roots = refined_roots(lambda a: float(describing_function.gain(a).real) * value + 1.0, amplitudes,
+        roots = refined_roots(lambda a, value=value: float(describing_function.gain(a).real) * value + 1.0, amplitudes,
                               gains * value + 1.0)
         found.extend((a, omega) for a in roots)
     return found

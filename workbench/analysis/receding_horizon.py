@@ -19,7 +19,11 @@ import numpy as np
 
 from workbench.analysis.references import Constant, Profile
 from workbench.analysis.simulation import (
-    TimeResponse, cvodes_options, hold_integrator, sample_times, start_point,
+    TimeResponse,
+    cvodes_options,
+    hold_integrator,
+    sample_times,
+    start_point,
 )
 from workbench.plants.base import OperatingPoint
 from workbench.plants.servo import ValveControlledServo

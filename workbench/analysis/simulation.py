@@ -297,8 +297,10 @@ def integrate_ode(x: ca.SX, ode: ca.SX, x0: np.ndarray, times: np.ndarray, rtol:
 
 def cvodes_options(rtol: float, atol: float) -> dict:
     """CVODES settings of the closed-loop simulators (``atol`` on the scaled states): the work per output interval
-    is bounded by ``max_num_steps``, and SUNDIALS' own warnings are not printed (a failure raises instead)."""
-    return {"abstol": atol, "reltol": rtol, "max_num_steps": 100000, "disable_internal_warnings": True}
+    is bounded by ``max_num_steps``, and neither SUNDIALS' warnings nor CasADi's (a NaN in the right-hand side or its
+    Jacobian) are printed: a failure raises instead."""
+    return {"abstol": atol, "reltol": rtol, "max_num_steps": 100000, "disable_internal_warnings": True,
+            "show_eval_warnings": False}
 
 
 #: the most samples one sampled run may have (a sampled rollout is one CasADi mapaccum over them)

@@ -3,8 +3,15 @@ backstepping sliding mode (fixed and adaptive), and model predictive control (li
 
 from workbench.controllers.adaptive_sliding_mode import AdaptiveBacksteppingSlidingMode
 from workbench.controllers.blocks import (
-    PID, SIGNALS, AccelerationFeedback, AccelerationFeedForward, LinearElement, PreFilter, PressureFeedback,
-    VelocityFeedback, VelocityFeedForward,
+    PID,
+    SIGNALS,
+    AccelerationFeedback,
+    AccelerationFeedForward,
+    LinearElement,
+    PreFilter,
+    PressureFeedback,
+    VelocityFeedback,
+    VelocityFeedForward,
 )
 from workbench.controllers.mpc import LinearMPC, MPCLimits, MPCSettings, MPCWeights
 from workbench.controllers.nonlinear_mpc import NMPCSettings, NonlinearMPC

@@ -26,8 +26,9 @@ dynamics are not covered by the argument and leave bounded errors.
 
 from __future__ import annotations
 
+from collections.abc import Mapping
 from dataclasses import dataclass
-from typing import ClassVar, Mapping
+from typing import ClassVar
 
 import casadi as ca
 import numpy as np

@@ -14,8 +14,9 @@ Signal names: ``reference`` (position command, m), ``position``, ``velocity``, `
 
 from __future__ import annotations
 
+from collections.abc import Mapping
 from dataclasses import dataclass, field
-from typing import ClassVar, Mapping
+from typing import ClassVar
 
 from workbench.controllers.parameters import Parameterised
 from workbench.errors import ParameterError
@@ -150,7 +151,7 @@ class VelocityFeedForward(LinearElement):
         self._check_bounds()
 
     @classmethod
-    def from_loop_gain(cls, kp: float, loop_gain: float, filter_bandwidth: float = 1000.0) -> "VelocityFeedForward":
+    def from_loop_gain(cls, kp: float, loop_gain: float, filter_bandwidth: float = 1000.0) -> VelocityFeedForward:
         """The book's ``Gff = s/Kv`` for a position gain ``kp`` (A/m) and loop gain ``Kv`` (1/s)."""
         require_positive(cls.__name__, "loop_gain", loop_gain, "1/s")
         return cls(gain=kp / loop_gain, filter_bandwidth=filter_bandwidth)

@@ -12,8 +12,8 @@ from __future__ import annotations
 
 import functools
 import math
+from collections.abc import Mapping
 from dataclasses import dataclass, replace
-from typing import Mapping
 
 import casadi as ca
 import control
@@ -137,7 +137,7 @@ class ServoController:
     def values(self) -> dict[str, float]:
         return {p.name: p.value for p in self.parameters}
 
-    def with_values(self, values: Mapping[str, float]) -> "ServoController":
+    def with_values(self, values: Mapping[str, float]) -> ServoController:
         """A copy with parameters (qualified names, e.g. ``{"pid.kp": 0.5}``) replaced."""
         known = {p.name for p in self.parameters}
         unknown = set(values) - known

@@ -49,8 +49,9 @@ command is the same profile. The commanded position ``x_d`` itself is the ``refe
 from __future__ import annotations
 
 import functools
+from collections.abc import Mapping
 from dataclasses import dataclass, field, replace
-from typing import ClassVar, Mapping
+from typing import ClassVar
 
 import casadi as ca
 import control
@@ -60,8 +61,8 @@ from workbench.controllers.parameters import Parameter, Parameterised
 from workbench.controllers.protocol import saturate
 from workbench.errors import ParameterError
 from workbench.plants.servo import ValveControlledServo
-from workbench.plants.valves import FourWayValve
 from workbench.plants.validation import require_non_negative, require_positive
+from workbench.plants.valves import FourWayValve
 
 SWITCHING = ("tanh", "saturation")
 """Boundary-layer switching functions ``sw``: ``tanh(s/φ)`` or ``clip(s/φ, −1, 1)``."""

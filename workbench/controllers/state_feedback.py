@@ -38,8 +38,8 @@ from __future__ import annotations
 
 import functools
 import math
+from collections.abc import Mapping, Sequence
 from dataclasses import dataclass
-from typing import Mapping, Sequence
 
 import casadi as ca
 import control
@@ -105,7 +105,7 @@ class LinearModel:
     current_scale: float
 
     @classmethod
-    def of(cls, servo: ValveControlledServo, point: OperatingPoint) -> "LinearModel":
+    def of(cls, servo: ValveControlledServo, point: OperatingPoint) -> LinearModel:
         """Linearize ``servo`` at ``point``; its first input must be the valve current."""
         require_current_input(servo, OWNER, "state feedback")
         plant = servo.linearize(point)
@@ -145,7 +145,7 @@ class Measurement:
     output_scale: np.ndarray
 
     @classmethod
-    def of(cls, servo: ValveControlledServo, point: OperatingPoint, measured: Sequence[str]) -> "Measurement":
+    def of(cls, servo: ValveControlledServo, point: OperatingPoint, measured: Sequence[str]) -> Measurement:
         """The rows of ``servo.linearize(point)`` named by ``measured``."""
         if isinstance(measured, str):
             raise ParameterError("measured", measured, "a sequence of signal names, not one string", OWNER)
@@ -449,7 +449,7 @@ class StateFeedbackController:
         observer_poles: Sequence[complex] | None = None,
         integral: bool = False,
         output_limits: tuple[float, float] | None = None,
-    ) -> "StateFeedbackController":
+    ) -> StateFeedbackController:
         """Place the regulator (and observer) poles (``control.place``: Kautsky, Nichols & Van Dooren 1985).
 
         Parameters
@@ -511,7 +511,7 @@ class StateFeedbackController:
         integral: bool = False,
         observer_weights: ObserverWeights | None = None,
         output_limits: tuple[float, float] | None = None,
-    ) -> "StateFeedbackController":
+    ) -> StateFeedbackController:
         """Linear-quadratic regulator on the scaled model (``control.lqr``), observer by ``control.lqe``.
 
         Minimises ``∫ (x_sᵀ·Q·x_s + R·u_s²) dt`` over the scaled states (``z_s`` last with
@@ -602,7 +602,7 @@ class StateFeedbackController:
     def parameter_vector(self) -> np.ndarray:
         return np.zeros(0)
 
-    def with_values(self, values: Mapping[str, float]) -> "StateFeedbackController":
+    def with_values(self, values: Mapping[str, float]) -> StateFeedbackController:
         """``self`` for an empty mapping; any name raises :class:`ParameterError` (there are no parameters)."""
         if values:
             raise ParameterError(", ".join(sorted(values)), dict(values),

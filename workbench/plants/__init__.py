@@ -7,26 +7,49 @@ derived from it by exact differentiation (:meth:`Plant.linearize`).
 from workbench.plants.actuators import AsymmetricCylinder, RotaryActuator, SymmetricCylinder
 from workbench.plants.base import OperatingPoint, Plant
 from workbench.plants.compliant_servo import (
-    CompliantResonances, CompliantServo, FlexibleCoupling, FlexibleMounting, Mode, SeriesSprings, load_feedback,
+    CompliantResonances,
+    CompliantServo,
+    FlexibleCoupling,
+    FlexibleMounting,
+    Mode,
+    SeriesSprings,
+    load_feedback,
 )
 from workbench.plants.ehs_thesis import LuGreFriction, LuGreServo
-from workbench.plants.flapper_nozzle import ARMATURE_STIFFNESS_AS_PRINTED, ARMATURE_STIFFNESS_CORRECTED, FlapperNozzleValve
+from workbench.plants.flapper_nozzle import (
+    ARMATURE_STIFFNESS_AS_PRINTED,
+    ARMATURE_STIFFNESS_CORRECTED,
+    FlapperNozzleValve,
+)
 from workbench.plants.flapper_nozzle_servo import FlapperNozzleForceServo, Pendulum
 from workbench.plants.fluid import Fluid
 from workbench.plants.fluid_properties import (
-    MIL_PRF_5606H_LIMIT, MIL_PRF_5606H_PRODUCT_A, MIL_PRF_5606H_PRODUCT_B, ViscosityTable, fluid_at,
+    MIL_PRF_5606H_LIMIT,
+    MIL_PRF_5606H_PRODUCT_A,
+    MIL_PRF_5606H_PRODUCT_B,
+    ViscosityTable,
+    fluid_at,
 )
 from workbench.plants.lever_load import LeverLoad, LeverServo
 from workbench.plants.loads import MassLoad
 from workbench.plants.manipulator_joint import (
-    HystereticSecondOrderValve, LoadForceDynamics, SweptRotaryActuator, load_force_dynamics, supply_power,
+    HystereticSecondOrderValve,
+    LoadForceDynamics,
+    SweptRotaryActuator,
+    load_force_dynamics,
+    supply_power,
 )
 from workbench.plants.pump_drives import PumpControlledDrive
 from workbench.plants.rotary_vane import (
-    DoubleVaneActuator, RotaryVaneChannel, ScaledVaneModel, load_pressure_linearization, null_point, vane_displacement,
+    DoubleVaneActuator,
+    RotaryVaneChannel,
+    ScaledVaneModel,
+    load_pressure_linearization,
+    null_point,
+    vane_displacement,
 )
-from workbench.plants.transmission_line import TransmissionLine
 from workbench.plants.servo import HydraulicCharacteristics, StrokeResonance, ValveControlledServo
+from workbench.plants.transmission_line import TransmissionLine
 from workbench.plants.valve_dynamics import FirstOrderValve, SecondOrderValve, StaticValve
 from workbench.plants.valves import FourWayValve, ServoValve, ThreeWayValve, ValveCoefficients
 

@@ -13,8 +13,8 @@ From that single source this class derives
 from __future__ import annotations
 
 import functools
+from collections.abc import Mapping, Sequence
 from dataclasses import dataclass
-from typing import Mapping, Sequence
 
 import casadi as ca
 import control
@@ -38,7 +38,7 @@ class OperatingPoint:
     state: np.ndarray
     input: np.ndarray
 
-    def value(self, plant: "Plant", name: str) -> float:
+    def value(self, plant: Plant, name: str) -> float:
         """Return the state or input called ``name``."""
         if name in plant.state_names:
             return float(self.state[plant.state_names.index(name)])
@@ -177,7 +177,8 @@ class Plant:
         rows = [self.state_names.index(r) for r in residuals]
         res = ca.vertcat(*[dxdt[r] / self.state_scale[r] for r in rows])
         solver = ca.rootfinder("steady", "newton", ca.Function("g", [z], [res]),
-                               {"abstol": 1e-10, "max_iter": 100, "error_on_fail": False})
+                               {"abstol": 1e-10, "max_iter": 100, "error_on_fail": False,
+                                "show_eval_warnings": False})
         z0 = [guess[name] / scale[names.index(name)] for name in free]
         zsol = np.asarray(solver(z0)).ravel()
         values = dict(fixed)

@@ -45,8 +45,8 @@ from workbench.plants.base import OperatingPoint, Plant
 from workbench.plants.fluid import Fluid
 from workbench.plants.loads import MassLoad
 from workbench.plants.servo import ValveControlledServo
-from workbench.plants.valves import ServoValve
 from workbench.plants.validation import require_non_negative, require_positive
+from workbench.plants.valves import ServoValve
 
 
 @dataclass(frozen=True)

@@ -173,7 +173,7 @@ class FlapperNozzleValve(Plant):
             require_non_negative(owner, name, getattr(self, name), unit)
 
     @classmethod
-    def table_1(cls, armature_stiffness: float = ARMATURE_STIFFNESS_CORRECTED) -> "FlapperNozzleValve":
+    def table_1(cls, armature_stiffness: float = ARMATURE_STIFFNESS_CORRECTED) -> FlapperNozzleValve:
         """Table 1 (digest §2) with the chosen reading of K_θ (N·m/rad)."""
         return replace(cls(), armature_stiffness=armature_stiffness)
 

@@ -26,8 +26,8 @@ from dataclasses import dataclass
 from workbench.plants import smooth
 from workbench.plants.actuators import RotaryActuator
 from workbench.plants.servo import ValveControlledServo
-from workbench.plants.valve_dynamics import SecondOrderValve
 from workbench.plants.validation import require_in_range, require_non_negative, require_positive
+from workbench.plants.valve_dynamics import SecondOrderValve
 
 #: width of the smooth rate/acceleration limits as a fraction of the limit
 LIMIT_WIDTH = 1e-3

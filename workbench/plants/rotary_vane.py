@@ -127,7 +127,7 @@ class DoubleVaneActuator(Actuator):
 
     @classmethod
     def from_working_angle(cls, *, displacement: float, effective_stroke: float, working_angle: float,
-                           **fields) -> "DoubleVaneActuator":
+                           **fields) -> DoubleVaneActuator:
         """The paper's sizing ``S_L1 = S_L2 = S/2 − θ_a,max`` (§2: "SL1 = SL2 = (S/2)-12 = 43 deg").
 
         ``working_angle`` θ_a,max is in rad, in (0, S/2); further ``fields`` as the class.
@@ -348,7 +348,7 @@ class ScaledVaneModel:
     valve_factor = 1 / math.sqrt(2)
 
     @classmethod
-    def of(cls, servo: ValveControlledServo, angle: float = 0.0) -> "ScaledVaneModel":
+    def of(cls, servo: ValveControlledServo, angle: float = 0.0) -> ScaledVaneModel:
         """The closed form from the parameters of a rotary vane ``servo`` at shaft ``angle`` (rad).
 
         Valve dynamics, if any, are not part of the model.

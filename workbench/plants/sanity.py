@@ -37,7 +37,14 @@ valve bandwidth (−90°)      > 2π·100 kHz           > 2π·5 kHz            
                                                                           (Rydberg §3.8, N21: first order below 50 Hz,
                                                                           second order above); a faster valve is a
                                                                           static valve
+valve rated flow q_N        1e-9 – 10 m³/s         1e-6 – 0.2 m³/s        servo and proportional valves are rated
+                                                                          from under 1 L/min to a few thousand L/min;
+                                                                          far below, the valve moves nothing and
+                                                                          CVODES may stall (1.5e-33 m³/s does)
 ==========================  =====================  =====================  =========================================
+
+A position without a hydraulic pole pair (the linearized plant has no complex or real pair near
+√(K_h/M_t), e.g. a load mass of 1e-320 kg) is refused as an ωh outside physical sense.
 """
 
 from __future__ import annotations
@@ -73,6 +80,8 @@ DELTA_H = Range((1e-4, 1e3), (0.01, 1.0), "",
                 "no damping at all: the loop is marginal whatever the gain")
 VALVE_BANDWIDTH = Range((0.0, 1e5 * TWO_PI), (0.0, 5e3 * TWO_PI), "rad/s",
                         "the fastest servo valves reach about 1 kHz; a faster valve is a static valve")
+RATED_FLOW = Range((1e-9, 10.0), (1e-6, 0.2), "m^3/s",
+                   "servo and proportional valves are rated from under 1 L/min to a few thousand L/min")
 #: fraction of the stroke an operating position keeps from either end stop: refused below, warned below
 END_STOP_REFUSED, END_STOP_USUAL = 1e-3, 0.02
 
@@ -123,9 +132,10 @@ def _valve_bandwidth(servo: ValveControlledServo) -> tuple[str, float] | None:
 
 
 def check_parameters(servo: ValveControlledServo) -> list[Finding]:
-    """The component parameters with universal ranges: βe, p_s and the valve's bandwidth."""
+    """The component parameters with universal ranges: βe, p_s, the valve's rated flow and its bandwidth."""
     findings = _judge("fluid.bulk_modulus", servo.fluid.bulk_modulus, BULK_MODULUS)
     findings += _judge("supply_pressure", servo.supply_pressure, SUPPLY_PRESSURE)
+    findings += _judge("valve.rated_flow", servo.valve.rated_flow, RATED_FLOW)
     bandwidth = _valve_bandwidth(servo)
     if bandwidth is not None:
         findings += _judge(*bandwidth, VALVE_BANDWIDTH)
@@ -153,15 +163,28 @@ def check_position(servo: ValveControlledServo, position: float, index: int) -> 
 
 def check_point(servo: ValveControlledServo, position: float, load_force: float, index: int) -> list[Finding]:
     """ωh and δh of the hydraulic pole pair at one operating position (none if the point itself is invalid:
-    the scenarios report that)."""
+    the scenarios report that; a refused ωh if the point has no hydraulic pole pair). A spring frequency
+    √(K_h/M_t) outside physical sense is refused before the equilibrium is sought (its Newton solve overflows)."""
     try:
-        characteristics = servo.characteristics(servo.operating_point(position=position, load_force=load_force))
-    except WorkbenchError:
-        return []
-    volumes = servo.actuator.chamber_volumes(position)
-    mass = servo.equivalent_mass(position)
+        volumes = servo.actuator.chamber_volumes(position)
+        mass = servo.equivalent_mass(position)
+        omega_spring = math.sqrt(servo.hydraulic_spring(position) / mass)
+    except (WorkbenchError, ArithmeticError):
+        return []  # outside the stroke or on an end stop (an empty chamber): check_position and the scenarios say so
     hint = (f"; check the load mass ({mass:.4g} kg), fluid.bulk_modulus and the chamber volumes "
             f"(V1 = {volumes[0]:.3g} m^3, V2 = {volumes[1]:.3g} m^3 there)")
+    spring = _judge("omega_h", omega_spring, OMEGA_H, index, hint)
+    if any(finding.refused for finding in spring):
+        return spring
+    try:
+        point = servo.operating_point(position=position, load_force=load_force)
+    except WorkbenchError:
+        return []
+    try:
+        characteristics = servo.characteristics(point)
+    except (WorkbenchError, ValueError, ArithmeticError):
+        return [Finding("omega_h", index, True, f"does not exist: the linearized plant has no hydraulic pole pair "
+                                                f"there (outside physical sense){hint}")]
     findings = _judge("omega_h", characteristics.omega_h, OMEGA_H, index, hint)
     friction = getattr(servo.load, "viscous_damping", 0.0)
     damping_hint = (f"; the damping comes from K_ce = {characteristics.K_ce:.3g} m^5/(N*s) (valve centre_leakage, "
@@ -182,7 +205,7 @@ def check_servo(servo: ValveControlledServo, positions: tuple[float, ...], load_
     >>> check_servo(servo, (0.5,))
     []
     >>> [(f.subject, f.refused) for f in check_servo(servo, (1e-12,))]
-    [('position', True), ('omega_h', True), ('delta_h', True)]
+    [('position', True), ('omega_h', True)]
     """
     findings = check_parameters(servo)
     for index, position in enumerate(positions):

@@ -31,10 +31,9 @@ from workbench.plants.base import OperatingPoint, Plant
 from workbench.plants.fluid import Fluid
 from workbench.plants.loads import MassLoad
 from workbench.plants.modes import pole_pair_near
+from workbench.plants.validation import require_in_range, require_positive
 from workbench.plants.valve_dynamics import StaticValve
 from workbench.plants.valves import FourWayValve, ServoValve, ThreeWayValve
-from workbench.plants.validation import require_in_range, require_positive
-
 
 #: 1000 MPa: far above any hydraulic supply (the highest industrial systems run at about 70 MPa)
 MAXIMUM_SUPPLY_PRESSURE = 1e9

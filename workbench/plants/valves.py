@@ -27,10 +27,13 @@ from typing import ClassVar
 import casadi as ca
 
 from workbench.plants import smooth
-from workbench.plants.valve_dynamics import StaticValve, ValveDynamics
 from workbench.plants.validation import (
-    require_in_range, require_non_negative, require_operating_point, require_positive,
+    require_in_range,
+    require_non_negative,
+    require_operating_point,
+    require_positive,
 )
+from workbench.plants.valve_dynamics import StaticValve, ValveDynamics
 
 
 @dataclass(frozen=True)
@@ -137,7 +140,7 @@ class ServoValve:
         underlap: float = 0.0,
         rated_pressure_drop: float = 70e5,
         **parameters,
-    ) -> "ServoValve":
+    ) -> ServoValve:
         """Build a valve from its metering geometry (§3.2.1: ``w = fsc·π·ds``).
 
         Parameters

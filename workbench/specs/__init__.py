@@ -2,11 +2,24 @@
 
 from workbench.specs.base import Evidence, Proxy, Spec, Verdict
 from workbench.specs.frequency import (
-    BandwidthSpec, DampingSpec, DiskMarginSpec, DynamicComplianceSpec, GainMarginSpec, MaximumBandwidthSpec,
-    PhaseMarginSpec, SensitivityPeakSpec, StaticStiffnessSpec, VelocityErrorSpec,
+    BandwidthSpec,
+    DampingSpec,
+    DiskMarginSpec,
+    DynamicComplianceSpec,
+    GainMarginSpec,
+    MaximumBandwidthSpec,
+    PhaseMarginSpec,
+    SensitivityPeakSpec,
+    StaticStiffnessSpec,
+    VelocityErrorSpec,
 )
 from workbench.specs.time import (
-    CavitationSpec, OvershootSpec, PeakCurrentSpec, RiseTimeSpec, SettlingTimeSpec, SteadyStateErrorSpec,
+    CavitationSpec,
+    OvershootSpec,
+    PeakCurrentSpec,
+    RiseTimeSpec,
+    SettlingTimeSpec,
+    SteadyStateErrorSpec,
 )
 
 #: every spec kind by its name (design files use these names)

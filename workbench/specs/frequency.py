@@ -27,7 +27,6 @@ from workbench.analysis.frequency import (
 from workbench.errors import ParameterError
 from workbench.specs.base import Evidence, Proxy, Spec
 
-
 #: |T|² at the −3 dB bandwidth, as :func:`workbench.analysis.frequency.bandwidth` measures it
 HALF_POWER = 10 ** (-6 / 20)
 
@@ -186,7 +185,7 @@ class SensitivityPeakSpec(LoopPointSpec):
     valid_range: ClassVar[tuple[float, float]] = (1.0, math.inf)
 
     def measure_point(self, analysis, point: str) -> float:
-        return peak(analysis.loop.broken_at(point), lambda l: 1.0 / abs(1.0 + l))[0]
+        return peak(analysis.loop.broken_at(point), lambda loop: 1.0 / abs(1.0 + loop))[0]
 
     def point_proxy(self, response, analysis, point: str) -> Proxy:
         real, imag = response(_window(analysis, point))
@@ -207,7 +206,7 @@ class DiskMarginSpec(LoopPointSpec):
     valid_range: ClassVar[tuple[float, float]] = (0.0, 2.0)
 
     def measure_point(self, analysis, point: str) -> float:
-        worst = peak(analysis.loop.broken_at(point), lambda l: abs(1.0 - l) / (2.0 * abs(1.0 + l)))[0]
+        worst = peak(analysis.loop.broken_at(point), lambda loop: abs(1.0 - loop) / (2.0 * abs(1.0 + loop)))[0]
         return 1.0 / worst
 
     def point_proxy(self, response, analysis, point: str) -> Proxy:

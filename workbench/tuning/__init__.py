@@ -5,8 +5,15 @@ from workbench.tuning.casadi_tuner import CasadiTuner
 from workbench.tuning.problem import Objective, Scenario, TuningProblem, TuningResult
 from workbench.tuning.rollout_tuner import RolloutResult, RolloutTuner
 from workbench.tuning.rules import (
-    CriticalGain, RuleDesign, critical_gain, rydberg_pressure_feedback, rydberg_proportional,
-    rydberg_velocity_acceleration, takahashi, worst_case_point, ziegler_nichols,
+    CriticalGain,
+    RuleDesign,
+    critical_gain,
+    rydberg_pressure_feedback,
+    rydberg_proportional,
+    rydberg_velocity_acceleration,
+    takahashi,
+    worst_case_point,
+    ziegler_nichols,
 )
 
 __all__ = [

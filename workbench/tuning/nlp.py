@@ -13,7 +13,6 @@ from dataclasses import dataclass
 import casadi as ca
 import numpy as np
 
-
 #: the tuners' IPOPT settings (quiet, tight); callers add the Hessian choice and the iteration limit
 IPOPT = {"print_level": 0, "tol": 1e-9, "acceptable_tol": 1e-6, "sb": "yes"}
 
@@ -72,7 +71,7 @@ class NonlinearProgram:
         w = ca.vertcat(*self._variables)
         g = ca.vertcat(*self._constraints) if self._constraints else ca.SX(0, 1)
         solver = ca.nlpsol("tuner", "ipopt", {"x": w, "f": objective, "g": g},
-                           {"print_time": False, "ipopt": options})
+                           {"print_time": False, "show_eval_warnings": False, "ipopt": options})
         result = solver(x0=self._guesses, lbx=self._lower, ubx=self._upper, lbg=self._g_lower, ubg=self._g_upper)
         stats = solver.stats()
         read = ca.Function("read", [w], self._readable)

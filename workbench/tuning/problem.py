@@ -61,7 +61,7 @@ class Scenario:
 
     @classmethod
     def at(cls, servo: ValveControlledServo, position: float, load_force: float = 0.0, name: str | None = None,
-           step: float = 1e-3, duration: float = 1.0) -> "Scenario":
+           step: float = 1e-3, duration: float = 1.0) -> Scenario:
         """The servo at rest at ``position`` holding ``load_force``."""
         label = f"x = {position:g} m" + (f", F_L = {load_force:g} N" if load_force else "")
         return cls(name=name or label, servo=servo,
@@ -251,7 +251,7 @@ class TuningResult:
         return json.dumps(finite_json(asdict(self)), indent=2)
 
     @classmethod
-    def from_json(cls, text: str) -> "TuningResult":
+    def from_json(cls, text: str) -> TuningResult:
         data = restore_json(json.loads(text))
         data["verdicts"] = tuple(Verdict(**v) for v in data["verdicts"])
         for name in ("active_constraints", "conflicting", "limited_by"):

@@ -106,7 +106,7 @@ class TrackingCertificate:
     locally_stable: bool
 
     @classmethod
-    def of(cls, response: TimeResponse, controller: Controller, servo: ValveControlledServo) -> "TrackingCertificate":
+    def of(cls, response: TimeResponse, controller: Controller, servo: ValveControlledServo) -> TrackingCertificate:
         """Measure ``response`` (simulated with ``controller`` on ``servo``)."""
         metrics = tracking_metrics(response)
         rest = servo.operating_point(position=float(response.reference[0]),
@@ -203,7 +203,7 @@ class RolloutResult:
         return json.dumps(finite_json(asdict(self)), indent=2)
 
     @classmethod
-    def from_json(cls, text: str) -> "RolloutResult":
+    def from_json(cls, text: str) -> RolloutResult:
         data = restore_json(json.loads(text))
         for name in ("certified", "initial_certified"):
             data[name] = TrackingCertificate(**data[name])
@@ -452,7 +452,7 @@ class RolloutTuner:
         """IPOPT (L-BFGS) on ``J/scale`` from ``z0``: the solution and IPOPT's statistics."""
         z = ca.MX.sym("z", z0.size)
         solver = ca.nlpsol("rollout_tuner", "ipopt", {"x": z, "f": evaluate(z)[0] / max(scale, 1e-300)},
-                           {"print_time": False, "ipopt": {
+                           {"print_time": False, "show_eval_warnings": False, "ipopt": {
                                **IPOPT, "hessian_approximation": "limited-memory", "max_iter": self.max_iterations,
                                "tol": self.tolerance}})
         solution = solver(x0=z0, lbx=lower, ubx=upper)

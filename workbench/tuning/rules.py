@@ -44,13 +44,17 @@ True
 from __future__ import annotations
 
 import math
+from collections.abc import Mapping
 from dataclasses import dataclass
-from typing import Mapping
 
 from workbench.analysis import analyse_position_loop
 from workbench.analysis.frequency import phase_crossovers
 from workbench.controllers import (
-    PID, AccelerationFeedback, PressureFeedback, ServoController, VelocityFeedback,
+    PID,
+    AccelerationFeedback,
+    PressureFeedback,
+    ServoController,
+    VelocityFeedback,
 )
 from workbench.errors import ParameterError
 from workbench.plants.base import OperatingPoint

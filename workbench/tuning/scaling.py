@@ -40,7 +40,7 @@ class ParameterScaling:
     upper: np.ndarray
 
     @classmethod
-    def of(cls, controller, owner: str) -> "ParameterScaling":
+    def of(cls, controller, owner: str) -> ParameterScaling:
         """The map of ``controller``'s parameters; raises :class:`ParameterError` without a tunable parameter or
         for bounds that are not finite with lower < upper."""
         parameters = tuple(controller.parameters)
