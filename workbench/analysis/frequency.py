@@ -10,6 +10,7 @@ from __future__ import annotations
 import functools
 import math
 from dataclasses import dataclass
+from typing import NamedTuple
 
 import control
 import numpy as np
@@ -90,17 +91,36 @@ def sample_time(system: control.StateSpace) -> float:
     return float(system.dt) if system.dt not in (None, 0, True) else 0.0
 
 
+class _Realization(NamedTuple):
+    """A SISO system's matrices as float arrays (and ``B`` as complex), its sample time and an identity."""
+
+    a: np.ndarray
+    b: np.ndarray
+    c: np.ndarray
+    d: float
+    dt: float
+    identity: np.ndarray
+
+
+@functools.lru_cache(maxsize=256)  # keyed by the system object: a certificate evaluates each loop many times
+def _realization(system: control.StateSpace) -> _Realization:
+    a = np.asarray(system.A, dtype=float)
+    return _Realization(a, np.asarray(system.B, dtype=complex), np.asarray(system.C, dtype=float),
+                        float(np.asarray(system.D, dtype=float)[0, 0]), sample_time(system), np.eye(a.shape[0]))
+
+
 def evaluate(system: control.StateSpace, omega: np.ndarray | float) -> np.ndarray:
     """Frequency response of a SISO state-space system at ``s = jω`` or ``z = exp(jω·Ts)`` (exact linear solves)."""
-    a, b, c, d = (np.asarray(m, dtype=float) for m in (system.A, system.B, system.C, system.D))
+    a, b, c, d, dt, identity = _realization(system)
     omega = np.atleast_1d(np.asarray(omega, dtype=float))
-    dt = sample_time(system)
     points = unit_circle(omega, dt) if dt else 1j * omega
     if not a.size:
-        return np.full(omega.shape, d[0, 0], dtype=complex)
-    matrices = points[:, None, None] * np.eye(a.shape[0]) - a  # one batched solve for all frequencies
-    solutions = np.linalg.solve(matrices, np.broadcast_to(b.astype(complex), (points.size,) + b.shape))
-    return (c @ solutions)[:, 0, 0] + d[0, 0]
+        return np.full(omega.shape, d, dtype=complex)
+    if points.size == 1:  # the refinement's scalar calls: one plain solve
+        return np.array([(c @ np.linalg.solve(points[0] * identity - a, b))[0, 0] + d])
+    matrices = points[:, None, None] * identity - a  # one batched solve for all frequencies
+    solutions = np.linalg.solve(matrices, np.broadcast_to(b, (points.size,) + b.shape))
+    return (c @ solutions)[:, 0, 0] + d
 
 
 def unit_circle(omega: np.ndarray, dt: float) -> np.ndarray:
@@ -126,9 +146,12 @@ def to_continuous(system: control.StateSpace, roots: np.ndarray) -> np.ndarray:
     return np.log(roots.astype(complex)) / dt
 
 
+@functools.lru_cache(maxsize=256)
 def continuous_poles_and_zeros(system: control.StateSpace) -> np.ndarray:
-    """Poles and zeros as s-plane values (a discrete system's mapped by ``s = ln(z)/Ts``)."""
-    return to_continuous(system, np.concatenate([system.poles(), system.zeros()]))
+    """Poles and zeros as s-plane values (a discrete system's mapped by ``s = ln(z)/Ts``; read-only, shared)."""
+    roots = to_continuous(system, np.concatenate([system.poles(), system.zeros()]))
+    roots.flags.writeable = False
+    return roots
 
 
 #: a "crossing" of the negative real axis this far inside the origin is the locus passing through a zero, dB
@@ -155,7 +178,8 @@ def frequency_grid(system: control.StateSpace, low: float | None = None, high: f
 def refined_roots(function, grid: np.ndarray, values: np.ndarray) -> list[float]:
     """Roots of a real function of ω bracketed by sign changes of ``values`` on ``grid`` (Brent's method),
     plus grid points where the value is exactly zero (a crossing that lands on the grid)."""
-    roots = [float(w) for w, v in zip(grid, values) if v == 0]
+    grid, values = np.asarray(grid), np.asarray(values)
+    roots = [float(w) for w in grid[values == 0]]
     for k in np.nonzero(np.sign(values[:-1]) * np.sign(values[1:]) < 0)[0]:
         roots.append(brentq(function, grid[k], grid[k + 1], xtol=1e-14 * grid[k], rtol=1e-13))
     return sorted(roots)
