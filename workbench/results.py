@@ -15,8 +15,9 @@ import control
 import numpy as np
 
 from workbench import __version__
-from workbench.analysis.closed_loop import LoopAnalysis, LoopMargins
-from workbench.analysis.frequency import sampled_response
+from workbench.analysis.closed_loop import POSITION_FEEDBACK, LoopAnalysis, LoopMargins
+from workbench.analysis.frequency import sample_time, to_continuous
+from workbench.analysis.plot_grid import adaptive_response
 from workbench.analysis.simulation import TimeResponse
 from workbench.design import Design
 from workbench.reproduction import Comparison
@@ -72,10 +73,33 @@ def _worst_gain_frequency(margins: LoopMargins) -> float:
 
 
 def _frequency_series(analysis: LoopAnalysis, point: str = "valve_input") -> tuple[np.ndarray, np.ndarray]:
-    """The loop broken at ``point`` on the analysis grid, thinned to about 400 points for the figures."""
-    grid, response = sampled_response(analysis.loop.broken_at(point))
-    step = max(1, grid.size // 400)
-    return grid[::step], response[::step]
+    """The loop broken at ``point`` on a grid for the figures (:func:`~workbench.analysis.plot_grid.adaptive_response`,
+    centred on that point's crossovers)."""
+    margins = analysis.margins(point)
+    anchors = (margins.gain.frequency, margins.gain.reduction_frequency, margins.phase.frequency)
+    return adaptive_response(analysis.loop.broken_at(point), anchors)
+
+
+def _sensitivity(analysis: LoopAnalysis) -> dict:
+    """|S| and |T| (dB) of the loop broken at the position feedback, its peak Ms and its −3 dB bandwidth."""
+    omega, response = _frequency_series(analysis, POSITION_FEEDBACK)
+    sensitivity, complementary = 1.0 / np.abs(1.0 + response), np.abs(response / (1.0 + response))
+    peak = int(np.argmax(sensitivity))
+    return {"omega_rad_s": omega, "sensitivity_db": 20 * np.log10(sensitivity),
+            "complementary_db": 20 * np.log10(complementary), "point": POSITION_FEEDBACK,
+            "peak_db": float(20 * np.log10(sensitivity[peak])), "peak_frequency_rad_s": float(omega[peak]),
+            "bandwidth_rad_s": analysis.feedback_bandwidth}
+
+
+def _pole_zero(analysis: LoopAnalysis) -> dict:
+    """Closed-loop poles (every state of the loop) and the zeros of reference → position, as s-plane values
+    (a sampled loop's mapped by s = ln(z)/Ts)."""
+    system = analysis.loop.system
+    poles = to_continuous(system, system.poles())
+    zeros = to_continuous(system, analysis.loop.channel("position", "reference").zeros())
+    zeros = zeros[np.isfinite(zeros)]
+    return {"poles_real": poles.real, "poles_imag": poles.imag, "zeros_real": zeros.real, "zeros_imag": zeros.imag,
+            "sampled": bool(sample_time(system))}
 
 
 def _bode(analysis: LoopAnalysis, point: str = "valve_input") -> dict:
@@ -83,6 +107,17 @@ def _bode(analysis: LoopAnalysis, point: str = "valve_input") -> dict:
     omega, response = _frequency_series(analysis, point)
     return {"omega_rad_s": omega, "magnitude_db": 20 * np.log10(np.abs(response)),
             "phase_deg": np.degrees(np.unwrap(np.angle(response)))}
+
+
+def _step_signals(nonlinear: TimeResponse, servo) -> dict:
+    """The valve current and both chamber pressures of the nonlinear step, with the rated current and the supply
+    pressure they are limited by (empty without a nonlinear servo)."""
+    if servo is None or "pressure_a" not in nonlinear.output_names:
+        return {"current_A": [], "pressure_a_Pa": [], "pressure_b_Pa": [], "rated_current_A": None,
+                "supply_pressure_Pa": None}
+    return {"current_A": nonlinear.output("current"), "pressure_a_Pa": nonlinear.output("pressure_a"),
+            "pressure_b_Pa": nonlinear.output("pressure_b"), "rated_current_A": servo.valve.rated_current,
+            "supply_pressure_Pa": servo.supply_pressure}
 
 
 def series(design: Design, scenarios: tuple[Scenario, ...], analyses: list[LoopAnalysis],
@@ -113,7 +148,9 @@ def series(design: Design, scenarios: tuple[Scenario, ...], analyses: list[LoopA
         "nyquist": {"real": response.real, "imag": response.imag},
         "step": {"time_s": times, "reference_m": nonlinear.reference - start, "linear_m": linear,
                  "nonlinear_m": nonlinear.output("position") - start, "overshoot_limit": overshoot,
-                 "settling_band": 0.02},
+                 "settling_band": 0.02, **_step_signals(nonlinear, nominal.servo)},
+        "sensitivity": _sensitivity(analysis),
+        "pole_zero": _pole_zero(analysis),
         "stiffness": {"omega_rad_s": stiffness_omega, "stiffness_N_per_m": analysis.dynamic_stiffness(stiffness_omega),
                       "requirement_N_per_m": stiffness_limit},
         "scenario_bode": scenario_bode,

@@ -212,9 +212,10 @@ def test_every_section_title_is_shown(page):
 
 
 def test_figures_are_inline_svg(page):
-    assert page.count("<svg") == 4
+    assert page.count("<svg") == 5
     for caption in ("Bode diagram of the loop broken at valve_input, mid-stroke with the scenario loops overlaid",
                     "Nyquist diagram of the loop broken at valve_input, mid-stroke", "Step response",
+                    "Nichols chart of the loop broken at valve_input, mid-stroke, with closed-loop magnitude contours",
                     "Dynamic stiffness"):
         assert f"<figcaption>{caption}</figcaption>" in page
 
@@ -277,8 +278,8 @@ def test_non_finite_strings_are_shown_as_infinity(results):
     results["specs"][0].update(value="inf", normalized="-inf")
     page = render_html(results)
     assert '<td class="number">∞</td>' in page and '<td class="number">-∞</td>' in page
-    assert "<td>NaN</td>" not in page and '<td class="number">NaN</td>' in page
-    assert page.count("<svg") == 4
+    assert "NaN" not in page and '<td class="number">—</td>' in page  # ω_180 of an infinite margin: not defined
+    assert page.count("<svg") == 5
 
 
 def test_missing_series_are_omitted(results):
@@ -325,7 +326,7 @@ def test_nyquist_shows_critical_point_unit_circle_and_margin(results):
 def test_step_draws_overshoot_bound_and_settling_band(results):
     axes = step_figure(results["series"]["step"]).axes[0]
     bound = next(line for line in axes.lines if line.get_label() == "overshoot limit 5 %")
-    assert bound.get_ydata()[0] == pytest.approx(0.0105)
+    assert bound.get_ydata()[0] == pytest.approx(10.5)  # mm
     assert [patch.get_label() for patch in axes.patches] == ["±2 % settling band"]
     assert {"reference", "linear", "nonlinear"} <= {line.get_label() for line in axes.lines}
 
@@ -379,7 +380,7 @@ def test_headless_chromium_renders_the_page_without_errors(results, tmp_path):
         capture_output=True, text=True, timeout=60)
     assert run.returncode == 0, run.stderr
     assert "<title>Rydberg Appendix 1 position servo — workbench report</title>" in run.stdout
-    assert run.stdout.count("<svg") == 4
+    assert run.stdout.count("<svg") == 5
     errors = [line for line in run.stderr.splitlines()
               if any(marker in line for marker in ("Uncaught", "ERROR:CONSOLE", "Console error"))]
     assert not errors

@@ -25,7 +25,8 @@ from workbench.report.formatting import format_value
 SVG_SETTINGS = {"svg.fonttype": "path", "svg.hashsalt": "workbench"}
 
 #: where each series block keeps the array whose emptiness means "no data"
-SERIES_KEYS = {"bode": "omega_rad_s", "nyquist": "real", "step": "time_s", "stiffness": "omega_rad_s"}
+SERIES_KEYS = {"bode": "omega_rad_s", "nyquist": "real", "step": "time_s", "stiffness": "omega_rad_s",
+               "sensitivity": "omega_rad_s", "pole_zero": "poles_real"}
 
 
 def finite_or_none(value) -> float | None:
@@ -175,20 +176,30 @@ def nyquist_figure(nyquist: Mapping, gain_margin_db) -> Figure:
     return figure
 
 
+def _legend_above(axes: Axes, columns: int = 4) -> None:
+    """The legend in a row above the axes, where it covers no curve."""
+    if axes.get_legend_handles_labels()[0]:
+        axes.legend(loc="lower left", bbox_to_anchor=(0.0, 1.0), ncols=columns, fontsize="small", frameon=False,
+                    borderaxespad=0.2)
+
+
 def step_figure(step: Mapping) -> Figure:
-    """Step response: reference, linear and nonlinear position, with the step requirements.
+    """Step response: position (reference, linear and nonlinear, with the step requirements) and, when the nonlinear
+    step was simulated, the valve current and both chamber pressures with their limits.
 
     Parameters
     ----------
     step : mapping
         ``time_s`` and ``reference_m``; ``linear_m`` and ``nonlinear_m`` when simulated (an empty
         array is not drawn); ``overshoot_limit`` (fraction of the step, or ``None``) and
-        ``settling_band`` (fraction, or ``None``) measured from the final reference.
+        ``settling_band`` (fraction, or ``None``) measured from the final reference; optionally
+        ``current_A``, ``pressure_a_Pa``, ``pressure_b_Pa`` with ``rated_current_A`` and
+        ``supply_pressure_Pa``.
 
     Returns
     -------
     matplotlib.figure.Figure
-        Position (m) against time (s).
+        Position (mm) against time (s); below it current (mA) and pressures (bar) when given.
 
     Examples
     --------
@@ -198,13 +209,18 @@ def step_figure(step: Mapping) -> Figure:
     >>> [line.get_label() for line in figure.axes[0].lines]
     ['reference', 'linear', 'overshoot limit 5 %']
     """
-    figure = _figure(7.5, 4.5)
-    axes = figure.subplots()
-    time, reference = _array(step["time_s"]), _array(step["reference_m"])
+    signals = len(step.get("current_A") or ()) > 0
+    figure = _figure(7.5, 8.2 if signals else 4.7, rows=3 if signals else 1)
+    figure.subplots_adjust(top=1 - 0.45 / figure.get_figheight())
+    axes_list = np.atleast_1d(figure.subplots(3 if signals else 1, 1, sharex=True))
+    axes = axes_list[0]
+    time, reference = _array(step["time_s"]), 1e3 * _array(step["reference_m"])
     axes.plot(time, reference, color="grey", lw=1.0, ls="--", label="reference")
-    for key, label, color in (("linear_m", "linear", "tab:blue"), ("nonlinear_m", "nonlinear", "black")):
+    # the nonlinear step below, the linear one dashed on top: both stay visible where they agree
+    for key, label, style in (("nonlinear_m", "nonlinear", {"color": "black", "lw": 1.6}),
+                              ("linear_m", "linear", {"color": "tab:blue", "lw": 1.2, "ls": (0, (4, 2))})):
         if len(step.get(key) or ()):
-            axes.plot(time, _array(step[key]), color=color, lw=1.4, label=label)
+            axes.plot(time, 1e3 * _array(step[key]), label=label, **style)
     final, size = reference[-1], reference[-1] - reference[0]
     overshoot = finite_or_none(step.get("overshoot_limit"))
     if overshoot is not None:
@@ -212,12 +228,195 @@ def step_figure(step: Mapping) -> Figure:
                      label=f"overshoot limit {format_value(100 * overshoot)} %")
     band = finite_or_none(step.get("settling_band"))
     if band is not None:
-        axes.axhspan(final - band * abs(size), final + band * abs(size), color="tab:green", alpha=0.15,
+        axes.axhspan(final - band * abs(size), final + band * abs(size), color="tab:green", alpha=0.3, lw=0,
                      label=f"±{format_value(100 * band)} % settling band")
-    axes.set_xlabel("time t [s]")
-    axes.set_ylabel("position x_p [m]")
+    axes.set_ylabel("position x_p [mm]")
+    _legend_above(axes, 5)
+    if signals:
+        _valve_and_pressures(axes_list[1], axes_list[2], time, step)
+    for each in axes_list:
+        each.grid(True, lw=0.3)
+    axes_list[-1].set_xlabel("time t [s]")
+    return figure
+
+
+def _limit_lines(axes: Axes, data: Sequence[np.ndarray], limits: Sequence[tuple[float, str, str, str]]) -> None:
+    """Draw ``(value, label, color, style)`` limit lines; the axis follows the signals, and takes in a limit only
+    when that stretches it by at most three times the signals' own range (a farther limit is named in the legend as
+    off scale, so a small signal stays readable)."""
+    values = np.concatenate([np.asarray(d, dtype=float) for d in data])
+    low, high = float(np.nanmin(values)), float(np.nanmax(values))
+    span = max(high - low, 1e-6 * max(abs(low), abs(high), 1e-12))
+    bottom, top = low - 0.15 * span, high + 0.15 * span
+    for value, label, color, style in limits:  # a limit without a label mirrors the one before it
+        if bottom - 3 * span <= value <= top + 3 * span:
+            bottom, top = min(bottom, value - 0.05 * span), max(top, value + 0.05 * span)
+            axes.axhline(value, color=color, lw=1.0, ls=style, label=label or "_nolegend_")
+        elif label:
+            axes.plot([], [], color=color, lw=1.0, ls=style, label=f"{label} (off scale)")
+    axes.set_ylim(bottom, top)
+
+
+def _valve_and_pressures(current_axes: Axes, pressure_axes: Axes, time: np.ndarray, step: Mapping) -> None:
+    """The valve current against its rated limits, and the chamber pressures against 0 (cavitation) and supply."""
+    current = 1e3 * _array(step["current_A"])
+    current_axes.plot(time, current, color="black", lw=1.3, label="valve current")
+    rated = finite_or_none(step.get("rated_current_A"))
+    limits = [] if rated is None else [(1e3 * rated, f"rated ±{format_value(1e3 * rated)} mA", "tab:red", "--"),
+                                       (-1e3 * rated, "", "tab:red", "--")]
+    _limit_lines(current_axes, [current], limits)
+    current_axes.set_ylabel("current i [mA]")
+    _legend_above(current_axes)
+    chambers = [1e-5 * _array(step["pressure_a_Pa"]), 1e-5 * _array(step["pressure_b_Pa"])]
+    pressure_axes.plot(time, chambers[0], color="tab:blue", lw=1.3, label="chamber A")
+    pressure_axes.plot(time, chambers[1], color="tab:orange", lw=1.3, label="chamber B")
+    supply = finite_or_none(step.get("supply_pressure_Pa"))
+    limits = [(0.0, "cavitation (0 bar)", "tab:purple", ":")]
+    if supply is not None:
+        limits.insert(0, (1e-5 * supply, f"supply {format_value(1e-5 * supply)} bar", "tab:red", "--"))
+    _limit_lines(pressure_axes, chambers, limits)
+    pressure_axes.set_ylabel("pressure [bar]")
+    _legend_above(pressure_axes)
+
+
+def sensitivity_figure(sensitivity: Mapping) -> Figure:
+    """|S| and |T| (dB) of the position loop with the peak Ms and the −3 dB bandwidth of T marked.
+
+    Parameters
+    ----------
+    sensitivity : mapping
+        ``omega_rad_s``, ``sensitivity_db``, ``complementary_db``, ``peak_db``, ``peak_frequency_rad_s`` and
+        ``bandwidth_rad_s`` (non-finite ones are not marked).
+
+    Examples
+    --------
+    >>> figure = sensitivity_figure({"omega_rad_s": [1.0, 10.0, 100.0], "sensitivity_db": [-20.0, 3.0, 0.0],
+    ...     "complementary_db": [0.0, -1.0, -20.0], "peak_db": 3.0, "peak_frequency_rad_s": 10.0,
+    ...     "bandwidth_rad_s": 20.0})
+    >>> [line.get_label() for line in figure.axes[0].lines][:2]
+    ['|S|', '|T|']
+    """
+    figure = _figure(7.5, 4.7)
+    figure.subplots_adjust(top=1 - 0.45 / figure.get_figheight())
+    axes = figure.subplots()
+    omega = _array(sensitivity["omega_rad_s"])
+    axes.semilogx(omega, _array(sensitivity["sensitivity_db"]), color="black", lw=1.5, label="|S|")
+    axes.semilogx(omega, _array(sensitivity["complementary_db"]), color="tab:blue", lw=1.5, label="|T|")
+    axes.axhline(-3.0, color="grey", lw=0.8, ls=":")
+    peak, where = finite_or_none(sensitivity.get("peak_db")), finite_or_none(sensitivity.get("peak_frequency_rad_s"))
+    if peak is not None and where is not None:
+        axes.plot([where], [peak], "v", color="tab:red", label=f"Ms = {format_value(10 ** (peak / 20))} "
+                                                                f"({format_value(peak)} dB) at {format_value(where)} rad/s")
+    bandwidth = finite_or_none(sensitivity.get("bandwidth_rad_s"))
+    if bandwidth is not None:
+        axes.axvline(bandwidth, color="tab:green", lw=1.0, ls="--",
+                     label=f"bandwidth {format_value(bandwidth)} rad/s (|T| = −3 dB)")
+    bottom = max(min(np.nanmin(_array(sensitivity["sensitivity_db"])), -40.0), -80.0)
+    axes.set_ylim(bottom, max(peak if peak is not None else 0.0, 0.0) + 6.0)
+    axes.set_xlabel("angular frequency ω [rad/s]")
+    axes.set_ylabel("magnitude [dB]")
+    axes.grid(True, which="both", lw=0.3)
+    _legend_above(axes, 2)
+    return figure
+
+
+#: closed-loop magnitude contours of the Nichols chart, dB
+NICHOLS_CONTOURS = (-12.0, -6.0, -3.0, -1.0, 0.5, 1.0, 3.0, 6.0)
+
+
+def nichols_figure(bode: Mapping) -> Figure:
+    """Nichols chart of the loop (gain in dB against phase in degrees) over the closed-loop magnitude contours
+    :data:`NICHOLS_CONTOURS`, with the critical point and the margins marked.
+
+    Examples
+    --------
+    >>> figure = nichols_figure({"magnitude_db": [20.0, 0.0, -10.0], "phase_deg": [-100.0, -130.0, -180.0],
+    ...     "gain_margin_db": 10.0, "phase_margin_deg": 50.0})
+    >>> figure.axes[0].get_xlabel()
+    'open-loop phase ∠L [deg]'
+    """
+    figure = _figure(7.5, 5.5)
+    axes = figure.subplots()
+    phase, magnitude = _array(bode["phase_deg"]), _array(bode["magnitude_db"])
+    # the curve's phase shifted by whole turns so that its −180° crossing sits at −180°
+    turns = np.round((np.interp(0.0, magnitude[::-1], phase[::-1]) + 180.0) / 360.0) if magnitude.size > 1 else 0.0
+    phase = phase - 360.0 * turns
+    low, high = min(phase.min(), -270.0), max(phase.max(), -90.0)
+    bottom, top = max(magnitude.min(), -40.0), min(max(magnitude.max(), 20.0), 60.0)
+    grid_phase, grid_gain = np.meshgrid(np.linspace(low, high, 241), np.linspace(bottom, top, 161))
+    loop = 10 ** (grid_gain / 20) * np.exp(1j * np.radians(grid_phase))
+    with np.errstate(divide="ignore", invalid="ignore"):
+        closed = 20 * np.log10(np.abs(loop / (1 + loop)))
+    contours = axes.contour(grid_phase, grid_gain, closed, levels=NICHOLS_CONTOURS, colors="grey", linewidths=0.6)
+    axes.clabel(contours, fmt=lambda level: f"{level:g} dB", fontsize="x-small")
+    axes.plot(phase, magnitude, color="black", lw=1.6, label="L(jω)")
+    axes.plot([-180.0], [0.0], "+", color="tab:red", markersize=12, mew=2, label="critical point")
+    margin = finite_or_none(bode.get("gain_margin_db"))
+    if margin is not None and bottom <= -margin <= top:
+        axes.vlines(-180.0, -margin, 0.0, color="tab:red", lw=1.4, label=f"A_m = {format_value(margin)} dB")
+    phase_margin = finite_or_none(bode.get("phase_margin_deg"))
+    if phase_margin is not None:
+        axes.hlines(0.0, -180.0, -180.0 + phase_margin, color="tab:blue", lw=1.4,
+                    label=f"φ_m = {format_value(phase_margin)}°")
+    axes.set_xlim(low, high)
+    axes.set_ylim(bottom, top)
+    axes.set_xlabel("open-loop phase ∠L [deg]")
+    axes.set_ylabel("open-loop gain |L| [dB]")
     axes.grid(True, lw=0.3)
     _legend(axes)
+    return figure
+
+
+#: damping ratios drawn as rays in the pole-zero map
+DAMPING_LINES = (0.1, 0.2, 0.4, 0.7)
+
+
+def pole_zero_figure(pole_zero: Mapping) -> Figure:
+    """Closed-loop poles (×) and the zeros of reference → position (○) in the s-plane, with lines of constant
+    damping :data:`DAMPING_LINES`; a second panel zooms on the slower half of the poles when the fastest lie more
+    than 30 times farther out than their median.
+
+    Examples
+    --------
+    >>> figure = pole_zero_figure({"poles_real": [-1.0, -1.0, -5000.0], "poles_imag": [3.0, -3.0, 0.0],
+    ...     "zeros_real": [], "zeros_imag": [], "sampled": False})
+    >>> len(figure.axes)
+    2
+    """
+    poles = _array(pole_zero["poles_real"]) + 1j * _array(pole_zero["poles_imag"])
+    zeros = _array(pole_zero["zeros_real"]) + 1j * _array(pole_zero["zeros_imag"])
+    magnitudes = np.sort(np.abs(poles[np.abs(poles) > 0]))
+    median = magnitudes[(magnitudes.size - 1) // 2] if magnitudes.size else 0.0
+    zoom = magnitudes.size > 2 and magnitudes[-1] > 30 * median
+    figure = _figure(7.5, 4.7)
+    panels = np.atleast_1d(figure.subplots(1, 2 if zoom else 1))
+    if zoom:
+        figure.subplots_adjust(wspace=0.35)
+    reaches = [np.abs(np.concatenate([poles, zeros])).max() if poles.size else 1.0]
+    if zoom:
+        reaches.append(magnitudes[magnitudes <= 3 * median].max() * 1.5)
+    for axes, reach in zip(panels, reaches):
+        reach = max(reach, 1e-6) * 1.1
+        for zeta in DAMPING_LINES:
+            angle = math.acos(zeta)
+            axes.plot([0, -reach * zeta], [0, reach * math.sin(angle)], color="grey", lw=0.6, ls=":")
+            axes.plot([0, -reach * zeta], [0, -reach * math.sin(angle)], color="grey", lw=0.6, ls=":")
+            axes.annotate(f"ζ = {zeta:g}", (-reach * zeta, reach * math.sin(angle)), fontsize="x-small",
+                          color="grey", ha="right", va="top")
+        axes.plot(poles.real, poles.imag, "x", color="tab:red", markersize=8, mew=1.6, label="closed-loop poles")
+        if zeros.size:
+            axes.plot(zeros.real, zeros.imag, "o", mfc="none", color="tab:blue", markersize=8, mew=1.4,
+                      label="zeros of x_p/x_ref")
+        axes.axhline(0.0, color="grey", lw=0.5)
+        axes.axvline(0.0, color="grey", lw=0.5)
+        axes.set_xlim(-reach, 0.15 * reach)
+        axes.set_ylim(-reach, reach)
+        axes.set_xlabel("Re s [1/s]")
+        axes.grid(True, lw=0.3)
+    panels[0].set_ylabel("Im s [rad/s]")
+    if zoom:
+        panels[1].set_title("slowest poles", fontsize="small")
+    _legend(panels[0])
     return figure
 
 
@@ -330,8 +529,19 @@ def report_figures(results: Mapping) -> list[tuple[str, Figure]]:
     if has_series(series, "nyquist"):
         figures.append((f"Nyquist diagram of the loop {_loop_shown(series.get('bode', {}))}",
                         nyquist_figure(series["nyquist"], series.get("bode", results["loop"])["gain_margin_db"])))
+    if has_series(series, "bode"):
+        figures.append((f"Nichols chart of the loop {_loop_shown(series['bode'])}, with closed-loop magnitude "
+                        "contours", nichols_figure(series["bode"])))
+    if has_series(series, "sensitivity"):
+        figures.append(("Sensitivity |S| and complementary sensitivity |T| of the position loop (inner feedbacks "
+                        "closed)", sensitivity_figure(series["sensitivity"])))
+    if has_series(series, "pole_zero"):
+        sampled = " (sampled loop: s = ln z / Ts)" if series["pole_zero"].get("sampled") else ""
+        figures.append((f"Closed-loop poles and zeros{sampled}", pole_zero_figure(series["pole_zero"])))
     if has_series(series, "step"):
-        figures.append(("Step response", step_figure(series["step"])))
+        caption = "Step response" + (": position, valve current and chamber pressures"
+                                     if len(series["step"].get("current_A") or ()) else "")
+        figures.append((caption, step_figure(series["step"])))
     if has_series(series, "stiffness"):
         figures.append(("Dynamic stiffness", stiffness_figure(series["stiffness"])))
     return figures

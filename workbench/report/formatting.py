@@ -7,7 +7,7 @@ import numbers
 import re
 
 SUPERSCRIPTS = str.maketrans("-0123456789", "⁻⁰¹²³⁴⁵⁶⁷⁸⁹")
-NON_FINITE = {"inf": "∞", "-inf": "-∞", "nan": "NaN"}
+NON_FINITE = {"inf": "∞", "-inf": "-∞", "nan": "—"}  # NaN: not defined (ω₁₈₀ of an infinite margin)
 
 
 def format_value(value) -> str:

@@ -1,0 +1,113 @@
+"""The engineer's figures of a real design: adaptive frequency grids, Nichols, |S|/|T|, poles and zeros, and the step
+with valve current and chamber pressures (issue "an engineer-grade report")."""
+
+import json
+from pathlib import Path
+
+import control
+import numpy as np
+import pytest
+
+from workbench.analysis.frequency import peak, sampled_response
+from workbench.analysis.plot_grid import MAX_CHORD, MAX_PHASE_STEP, adaptive_response, plot_range
+from workbench.design import load_design
+from workbench.report.figures import pole_zero_figure, report_figures, step_figure
+from workbench.report.render import render_html
+from workbench.run import run_design
+from workbench.serialization import finite_json
+
+ROOT = Path(__file__).parents[2]
+
+
+def _design(name):
+    return load_design(ROOT / "designs" / f"{name}.toml")
+
+
+@pytest.fixture(scope="module")
+def appendix1():
+    """The Appendix-1 design analysed with its book gain, through results.json as the report reads it."""
+    return json.loads(json.dumps(finite_json(run_design(_design("rydberg_appendix1"), tune=False))))
+
+
+@pytest.fixture(scope="module")
+def acceleration_analysis():
+    design = _design("rydberg_appendix1_acceleration_feedback")
+    problem = design.problem()
+    return problem.evidences(problem.controller)[0].analysis
+
+
+def test_every_engineering_figure_is_in_the_report(appendix1):
+    captions = [caption for caption, _ in report_figures(appendix1)]
+    assert captions[2].startswith("Nichols chart") and captions[3].startswith("Sensitivity |S|")
+    assert "Closed-loop poles and zeros" in captions
+    assert "Step response: position, valve current and chamber pressures" in captions
+    assert render_html(appendix1).count("<svg") == len(captions) == 7
+
+
+def _steps(response):
+    """Between neighbours: the turn of L (deg) and the Nyquist chord relative to |L| or to |1 + L|, whichever is
+    smaller (the refinement limits of workbench.analysis.plot_grid)."""
+    first, second = response[:-1], response[1:]
+    chord = np.abs(second - first)
+    relative = np.minimum(chord / np.minimum(np.abs(first), np.abs(second)),
+                          chord / np.minimum(np.abs(1 + first), np.abs(1 + second)))
+    return np.degrees(np.abs(np.angle(second / first))), relative, np.minimum(np.abs(first), np.abs(second))
+
+
+def test_the_grid_follows_the_resonance(acceleration_analysis):
+    """On every loop of the acceleration-feedback design neighbouring points are at most 3 % of |L| (or of
+    |1 + L|) apart and turn by at most 2° (but where the locus passes through the origin, at the loop's zeros on
+    the imaginary axis); the certificate's grid thinned to 400 points, which the figures used before, jumped by up
+    to 64 % of |L| there. Every plotted value is the exact response."""
+    for point in acceleration_analysis.loop_points:
+        loop = acceleration_analysis.loop.broken_at(point)
+        margins = acceleration_analysis.margins(point)
+        omega, response = adaptive_response(loop, (margins.gain.frequency, margins.phase.frequency))
+        turn, chord, size = _steps(response)
+        assert chord.max() <= MAX_CHORD + 1e-9
+        assert turn[size > 1e-3 * np.median(np.abs(response))].max() <= MAX_PHASE_STEP + 1e-9
+        np.testing.assert_allclose(response, [complex(control.evalfr(loop, 1j * w)) for w in omega], rtol=1e-9)
+    grid, dense = sampled_response(acceleration_analysis.loop.broken_at("acceleration_feedback"))
+    assert _steps(dense[::max(1, grid.size // 400)])[1].max() > 10 * MAX_CHORD
+
+
+def test_a_parasitic_pole_does_not_stretch_the_axis():
+    """A pole at 10¹⁸ rad/s (a numerical left-over) leaves the axis at four decades above the crossover."""
+    loop = control.ss(control.tf([12.0], [1.0, 0.0]) * control.tf([1.0], [1e-18, 1.0]))
+    low, high = plot_range(loop, anchors=[12.0])
+    assert high == pytest.approx(12.0e4) and low == pytest.approx(12.0e-2)
+
+
+def test_the_sensitivity_peak_is_the_certified_one(appendix1):
+    """The plotted Ms is within 0.1 % of the exact peak of 1/|1 + L| (refined by the certificate)."""
+    design = _design("rydberg_appendix1")
+    problem = design.problem()
+    loop = problem.evidences(problem.controller)[0].analysis.loop.broken_at("position_feedback")
+    exact, where = peak(loop, lambda value: 1.0 / abs(1.0 + value))
+    shown = appendix1["series"]["sensitivity"]
+    assert 10 ** (shown["peak_db"] / 20) == pytest.approx(exact, rel=1e-3)
+    assert shown["peak_frequency_rad_s"] == pytest.approx(where, rel=1e-2)
+    assert shown["bandwidth_rad_s"] == pytest.approx(appendix1["loop"]["feedback_bandwidth_rad_s"], rel=1e-12)
+
+
+def test_the_pole_zero_map_shows_the_closed_loop_poles(appendix1):
+    design = _design("rydberg_appendix1")
+    problem = design.problem()
+    system = problem.evidences(problem.controller)[0].analysis.loop.system
+    shown = appendix1["series"]["pole_zero"]
+    poles = np.sort_complex(np.asarray(shown["poles_real"]) + 1j * np.asarray(shown["poles_imag"]))
+    np.testing.assert_allclose(poles, np.sort_complex(system.poles()), rtol=1e-9)
+    figure = pole_zero_figure(shown)
+    assert figure.axes[0].get_xlim()[0] <= min(shown["poles_real"])
+
+
+def test_the_step_shows_current_and_pressures_with_their_limits(appendix1):
+    step = appendix1["series"]["step"]
+    position, current, pressure = step_figure(step).axes
+    assert max(map(abs, step["current_A"])) < 0.05  # a 1 mm step uses a fraction of the rated current
+    labels = {line.get_label() for line in current.lines}
+    assert "rated ±50 mA (off scale)" in labels and "valve current" in labels
+    assert {"chamber A", "chamber B"} <= {line.get_label() for line in pressure.lines}
+    low, high = pressure.get_ylim()
+    assert low <= min(step["pressure_a_Pa"]) / 1e5 and max(step["pressure_b_Pa"]) / 1e5 <= high
+    assert position.get_ylabel() == "position x_p [mm]"
