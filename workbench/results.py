@@ -229,10 +229,24 @@ def monte_carlo_block(study: MonteCarloResult | None, robust=None, error: str | 
     return block
 
 
+def advice_block(remedies, failed: tuple[str, ...]) -> dict | None:
+    """The results' ``advice``: for a design failing hard specs, each remedy tried (:mod:`workbench.advice`) with its
+    certified outcome on the specs that failed."""
+    if remedies is None:
+        return None
+    kinds = {name.split(" @ ")[0] for name in failed}
+    return {"failed": list(failed), "remedies": [
+        {"kind": r.kind, "change": r.change, "passed": r.passed, "still_failing": list(r.still_failing),
+         "message": r.message, "values": dict(r.values),
+         "verdicts": [{"kind": v.kind, "scenario": v.scenario, "value": v.value, "limit": v.limit, "unit": v.unit,
+                       "passed": v.passed} for v in r.verdicts if v.hard and v.kind in kinds]}
+        for r in remedies]}
+
+
 def build_results(design: Design, controller, verdicts: tuple[Verdict, ...], scenarios: tuple[Scenario, ...],
                   analyses: list[LoopAnalysis], step: TimeResponse, tuning: TuningResult | None,
                   monte_carlo: MonteCarloResult | None, log: list[str], comparison=None, worst: int = 0,
-                  robust=None, study_error: str | None = None) -> dict:
+                  robust=None, study_error: str | None = None, remedies=None) -> dict:
     """The results dictionary of one run (see ``workbench/report/schema.md``).
 
     ``worst`` is the index of the scenario the headline, the loop table and the figures show (the one
@@ -275,6 +289,7 @@ def build_results(design: Design, controller, verdicts: tuple[Verdict, ...], sce
         "log": list(log),
         "provenance": provenance(design.sha256),
         "comparison": None if comparison is None else comparison_block(comparison),
+        "advice": advice_block(remedies, tuple(f"{v.kind} @ {v.scenario}" for v in verdicts if v.hard and not v.passed)),
     }
     results["reproduction"] = reproduction(results, design)
     return results

@@ -6,6 +6,7 @@ import dataclasses
 from collections.abc import Callable
 from dataclasses import dataclass
 
+from workbench.controllers import ServoController
 from workbench.design import Design, MonteCarloSettings
 from workbench.errors import WorkbenchError
 from workbench.results import build_results
@@ -111,8 +112,10 @@ def robust_tune(design: Design, problem: TuningProblem, tuner: CasadiTuner, nomi
                                          training_pass_rate=training.pass_rate, message=message)
 
 
-def run_design(design: Design, tune: bool, progress: Callable[[str], None] = lambda message: None) -> dict:
-    """Tune (or analyse with the given gains), certify every spec in every scenario, build the results.
+def run_design(design: Design, tune: bool, progress: Callable[[str], None] = lambda message: None,
+               advice: bool = True) -> dict:
+    """Tune (or analyse with the given gains), certify every spec in every scenario, build the results; with
+    ``advice``, a design that fails a hard spec gets its remedies tried (:mod:`workbench.advice`).
 
     Returns
     -------
@@ -167,11 +170,17 @@ def run_design(design: Design, tune: bool, progress: Callable[[str], None] = lam
         comparison = run_comparison(design, controller, problem.scenarios[0].point)
         log.extend(f"comparison {o.case}: {o.contender} RMS error {o.rms_error:.3g} m, peak current "
                    f"{o.peak_current:.3g} A" for o in comparison.outcomes)
-    progress("simulating the nonlinear step response and assembling the results")
     failed = [f"{v.kind} @ {v.scenario}" for v in verdicts if v.hard and not v.passed]
+    remedies = None
+    if advice and failed and isinstance(controller, ServoController):
+        from workbench.advice import advise
+        remedies = advise(design, controller, progress)
+        log.extend(f"advice: {r.change}: {'would pass' if r.passed else 'would still fail'} ({r.message})"
+                   for r in remedies)
+    progress("simulating the nonlinear step response and assembling the results")
     log.append("every hard spec certified met" if not failed else f"hard specs failed: {', '.join(failed)}")
     return build_results(design, controller, verdicts, problem.scenarios, analyses, step, tuning, study, log,
-                         comparison, worst=worst, robust=robust, study_error=study_error)
+                         comparison, worst=worst, robust=robust, study_error=study_error, remedies=remedies)
 
 
 def worst_scenario(verdicts, scenarios: tuple[Scenario, ...]) -> int:

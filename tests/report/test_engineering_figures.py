@@ -111,3 +111,10 @@ def test_the_step_shows_current_and_pressures_with_their_limits(appendix1):
     low, high = pressure.get_ylim()
     assert low <= min(step["pressure_a_Pa"]) / 1e5 and max(step["pressure_b_Pa"]) / 1e5 <= high
     assert position.get_ylabel() == "position x_p [mm]"
+
+
+def test_results_straight_from_a_run_render_as_loaded_ones():
+    """The report of a run's own results (numpy arrays, float infinities) is the page of its results.json."""
+    results = run_design(_design("rydberg_appendix1"), tune=False, advice=False)
+    loaded = json.loads(json.dumps(finite_json(results)))
+    assert render_html(results) == render_html(loaded)

@@ -43,10 +43,15 @@ def finite_or_none(value) -> float | None:
     return number if math.isfinite(number) else None
 
 
+def _filled(values) -> bool:
+    """True if ``values`` (a list, an array or ``None``) holds anything: results straight from
+    :func:`~workbench.run.run_design` carry numpy arrays, a loaded results.json lists."""
+    return values is not None and len(values) > 0
+
+
 def has_series(series: Mapping, name: str) -> bool:
     """True if ``series[name]`` is present and its data array is non-empty."""
-    block = series.get(name) or {}
-    return len(block.get(SERIES_KEYS[name]) or ()) > 0
+    return _filled((series.get(name) or {}).get(SERIES_KEYS[name]))
 
 
 def _array(values: Sequence) -> np.ndarray:
@@ -209,7 +214,7 @@ def step_figure(step: Mapping) -> Figure:
     >>> [line.get_label() for line in figure.axes[0].lines]
     ['reference', 'linear', 'overshoot limit 5 %']
     """
-    signals = len(step.get("current_A") or ()) > 0
+    signals = _filled(step.get("current_A"))
     figure = _figure(7.5, 8.2 if signals else 4.7, rows=3 if signals else 1)
     figure.subplots_adjust(top=1 - 0.45 / figure.get_figheight())
     axes_list = np.atleast_1d(figure.subplots(3 if signals else 1, 1, sharex=True))
@@ -219,7 +224,7 @@ def step_figure(step: Mapping) -> Figure:
     # the nonlinear step below, the linear one dashed on top: both stay visible where they agree
     for key, label, style in (("nonlinear_m", "nonlinear", {"color": "black", "lw": 1.6}),
                               ("linear_m", "linear", {"color": "tab:blue", "lw": 1.2, "ls": (0, (4, 2))})):
-        if len(step.get(key) or ()):
+        if _filled(step.get(key)):
             axes.plot(time, 1e3 * _array(step[key]), label=label, **style)
     final, size = reference[-1], reference[-1] - reference[0]
     overshoot = finite_or_none(step.get("overshoot_limit"))
@@ -540,7 +545,7 @@ def report_figures(results: Mapping) -> list[tuple[str, Figure]]:
         figures.append((f"Closed-loop poles and zeros{sampled}", pole_zero_figure(series["pole_zero"])))
     if has_series(series, "step"):
         caption = "Step response" + (": position, valve current and chamber pressures"
-                                     if len(series["step"].get("current_A") or ()) else "")
+                                     if _filled(series["step"].get("current_A")) else "")
         figures.append((caption, step_figure(series["step"])))
     if has_series(series, "stiffness"):
         figures.append(("Dynamic stiffness", stiffness_figure(series["stiffness"])))

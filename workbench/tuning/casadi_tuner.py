@@ -261,7 +261,7 @@ class CasadiTuner:
             evidences = None
             solution = built.solve()
             tally.iterations += solution.iterations
-            values = np.array(scaling.values(solution.value(built.z)))
+            values = scaling.inside(solution.value(built.z))  # the design certified lies inside the bounds
             if not solution.success:
                 # a crossover the proxies pinned may have vanished: rebuild at the last iterate
                 tally.retries += 1

@@ -71,6 +71,14 @@ class ParameterScaling:
             values[k] = ca.exp(z[j]) if self.logs[j] else low + (high - low) * z[j]
         return values
 
+    def inside(self, z) -> np.ndarray:
+        """Every parameter's value for numeric ``z`` taken into the bounds: IPOPT may end a hair outside a bound
+        (its ``bound_relax_factor``), and exp(log(high)) may round above ``high``."""
+        z = np.clip(np.asarray(z, dtype=float).ravel(), *self.z_bounds)
+        values = np.array(self.values(z), dtype=float)
+        values[list(self.tunable)] = np.clip(values[list(self.tunable)], self.lower, self.upper)
+        return values
+
     def z(self, values) -> np.ndarray:
         """The variables of the parameter ``values`` (every parameter, in order), clipped into the bounds."""
         picked = np.clip(np.asarray(values, dtype=float)[list(self.tunable)], self.lower, self.upper)
