@@ -3,6 +3,8 @@
 import contextlib
 import io
 import json
+import os
+import re
 import subprocess
 import sys
 from pathlib import Path
@@ -276,3 +278,310 @@ def test_help_and_version_import_no_numerical_library():
              "print(sorted({m.split('.')[0] for m in sys.modules} & {'control', 'scipy', 'casadi', 'matplotlib'}))")
     output = subprocess.run([sys.executable, "-c", probe], capture_output=True, text=True, check=True).stdout
     assert output.strip().splitlines()[-1] == "[]"
+
+
+# ---------------------------------------------------------------------------------------------- issue 15, item 6
+
+SCRIPT = Path(sys.executable).with_name("workbench")
+#: the console script as installed (or ``python -m workbench``): both install the quiet Ctrl-C handling
+WORKBENCH = [str(SCRIPT)] if SCRIPT.is_file() else [sys.executable, "-m", "workbench"]
+
+
+def _arguments(parser):
+    """``(command, action)`` of every argument and option of ``parser`` and of each sub-command."""
+    import argparse
+    for action in parser._actions:
+        if isinstance(action, argparse._SubParsersAction):
+            for name, sub in action.choices.items():
+                yield from ((name, a) for a in sub._actions)
+        else:
+            yield "workbench", action
+
+
+def test_every_argument_and_option_has_help():
+    from workbench.cli import build_parser
+    found = list(_arguments(build_parser()))
+    assert {name for name, _ in found} >= {"workbench", "tune", "analyse", "size", "reproduce", "baseline", "report",
+                                            "list"}
+    missing = [(name, action.dest) for name, action in found if not (action.help or "").strip()]
+    assert not missing
+    assert len(found) >= 30
+
+
+@pytest.mark.parametrize("command", ["tune", "analyse", "size", "reproduce", "baseline", "report", "list"])
+def test_help_of_each_command_explains_every_argument(capsys, command):
+    with pytest.raises(SystemExit) as caught:
+        main([command, "--help"])
+    assert caught.value.code == 0
+    out = capsys.readouterr().out
+    assert "--quiet" in out and "progress" in out
+    assert out.count("\n") > 5
+
+
+def test_misspelt_command_and_list_topic_get_a_suggestion(capsys):
+    for argv, expected in ((["lst"], "invalid choice: 'lst'; did you mean 'list'? (choose from tune, "),
+                           (["list", "spec"], "invalid choice: 'spec'; did you mean 'specs'? (choose from plants, "),
+                           (["tnue", str(APPENDIX)], "did you mean 'tune'?")):
+        with pytest.raises(SystemExit) as caught:
+            main(argv)
+        err = capsys.readouterr().err.strip().splitlines()
+        assert caught.value.code == 2 and len(err) == 1 and expected in err[0], err
+
+
+def test_list_shows_one_topic(capsys):
+    assert main(["list", "specs"]) == 0
+    out = capsys.readouterr().out
+    assert "spec gain_margin" in out and "FourWayValve" not in out and "comparison controller" not in out
+    assert main(["list", "controllers"]) == 0
+    out = capsys.readouterr().out
+    assert "PID:" in out and "FourWayValve" not in out and "spec " not in out
+
+
+def test_a_misspelt_reproduction_gets_a_suggestion(capsys):
+    assert main(["reproduce", "rydberg_4_11", "--no-report"]) == 2
+    message = _one_line_error(capsys)
+    assert "no reproduction called 'rydberg_4_11'; did you mean 'rydberg_4_1_1'? (available: [" in message
+
+
+@pytest.mark.parametrize("old, new, expected", [
+    ('[requirements]', '[requirments]', "unknown key 'requirments'; did you mean 'requirements'?"),
+    ('kind = "gain_margin"', 'kind = "gain_margins"', "specs[0].kind: 'gain_margins' is not valid; did you mean "
+                                                      "'gain_margin'?"),
+    ('limit = "6 dB"', 'limit = "6 deg"', "specs[0].limit: '6 deg' is not a level in dB"),
+    ('supply_pressure = "21 MPa"', 'supply_pressure = 210', 'requirements.supply_pressure = 210 Pa is outside '
+                                                            'physical sense'),
+], ids=["section", "kind", "dB", "bare"])
+def test_input_messages_through_the_command_line(tmp_path, capsys, old, new, expected):
+    path = tmp_path / "design.toml"
+    path.write_text(LINES.replace(old, new, 1), encoding="utf-8")
+    assert main(["size", str(path)]) == 2
+    message = _one_line_error(capsys)
+    assert message.startswith(f"workbench: error: {path}: ") and expected in message, message
+
+
+@pytest.mark.parametrize("argv", [["list"], ["--help"], ["size", str(APPENDIX)]], ids=["list", "help", "size"])
+@pytest.mark.parametrize("reader", ["import sys; sys.stdin.readline()", "pass"], ids=["reads-a-line", "reads-nothing"])
+def test_a_closed_pipe_ends_quietly_with_exit_code_0(argv, reader):
+    """``workbench list | head -1``: no traceback, no internal error; exit 0 (the reader asked for no more). The
+    reader that reads nothing is gone before the first write, so the write must fail."""
+    read, write = os.pipe()
+    consumer = subprocess.Popen([sys.executable, "-c", reader], stdin=read)
+    os.close(read)
+    if reader == "pass":
+        consumer.wait(timeout=60)
+    writer = subprocess.Popen([*WORKBENCH, *argv], stdout=write, stderr=subprocess.PIPE, cwd=ROOT)
+    os.close(write)
+    _, err = writer.communicate(timeout=120)
+    consumer.wait(timeout=60)
+    assert writer.returncode == 0 and err.decode() == "", err.decode()
+
+
+def test_a_closed_pipe_in_process_returns_0_without_a_word(monkeypatch, capsys):
+    class Closed(io.StringIO):
+        def write(self, text):
+            raise BrokenPipeError(32, "Broken pipe")
+
+    monkeypatch.setattr(sys, "stdout", Closed())
+    assert main(["list"]) == 0
+    assert capsys.readouterr().err == ""
+
+
+def _interrupted_cleanly(result_code: int, err: str, output: Path) -> None:
+    lines = err.strip().splitlines()
+    assert result_code == 130, err
+    assert lines and lines[-1] == "workbench: interrupted", err
+    assert "Traceback" not in err and all(line.startswith("workbench: ") for line in lines), err
+    assert not output.exists() or sorted(p.name for p in output.iterdir()) == ["index.html", "results.json"]
+    assert not [p for p in output.parent.iterdir() if p.name.startswith(".")]
+
+
+@pytest.mark.parametrize("module", ["numpy", "casadi", "control"])
+def test_ctrl_c_while_a_command_imports_a_numerical_library(tmp_path, module):
+    """SIGINT exactly when ``tune`` first imports numpy, casadi or control (an import hook sends it)."""
+    output = tmp_path / "out"
+    probe = (f"import os, signal, sys\n"
+             f"class Interrupt:\n"
+             f"    def find_spec(self, name, path=None, target=None):\n"
+             f"        if name == {module!r}:\n"
+             f"            os.kill(os.getpid(), signal.SIGINT)\n"
+             f"sys.meta_path.insert(0, Interrupt())\n"
+             f"sys.argv = ['workbench', 'tune', {str(APPENDIX)!r}, '-o', {str(output)!r}]\n"
+             f"from workbench.cli import main\n"
+             f"sys.exit(main())\n")
+    result = subprocess.run([sys.executable, "-c", probe], capture_output=True, text=True, cwd=tmp_path, timeout=120)
+    _interrupted_cleanly(result.returncode, result.stderr, output)
+    assert not output.exists()
+
+
+#: a probe wrapping CasADi's nlpsol so that the first NLP solve of a tune is interrupted: ``ipopt`` sends SIGINT
+#: 1 ms into the solve (CasADi's IPOPT interface catches it, logs a warning and returns the iterate), ``swallowed``
+#: does deterministically what such a library does (the interrupt is raised and caught just before the solve)
+SOLVE_PROBE = """
+import os, signal, sys, threading
+import casadi
+real, done = casadi.nlpsol, []
+def nlpsol(*args, **options):
+    solver = real(*args, **options)
+    class Interrupted:
+        def __getattr__(self, name):
+            return getattr(solver, name)
+        def __call__(self, *args, **kwargs):
+            if not done:
+                done.append(1)
+                if MODE == "ipopt":
+                    threading.Timer(1e-3, os.kill, (os.getpid(), signal.SIGINT)).start()
+                else:
+                    try:
+                        os.kill(os.getpid(), signal.SIGINT)
+                    except KeyboardInterrupt:
+                        pass
+            return solver(*args, **kwargs)
+    return Interrupted()
+casadi.nlpsol = nlpsol
+sys.argv = ["workbench", "tune", DESIGN, "-o", OUTPUT]
+from workbench.cli import main
+sys.exit(main())
+"""
+
+
+@pytest.mark.parametrize("mode", ["swallowed", "ipopt"])
+def test_ctrl_c_that_a_solver_catches_still_ends_the_run(tmp_path, mode):
+    """An interrupt that CasADi's IPOPT interface (or any library) catches and carries on from is raised again: the
+    tune stops with 130 instead of finishing, and the library's own warning line is not shown."""
+    output = tmp_path / "out"
+    probe = f"MODE, DESIGN, OUTPUT = {mode!r}, {str(APPENDIX)!r}, {str(output)!r}\n" + SOLVE_PROBE
+    result = subprocess.run([sys.executable, "-c", probe], capture_output=True, text=True, cwd=tmp_path, timeout=120)
+    _interrupted_cleanly(result.returncode, result.stderr, output)
+
+
+@pytest.mark.parametrize("delay", [0.5, 2.0], ids=["importing", "tuning"])
+def test_ctrl_c_during_tune_exits_130_without_a_traceback(tmp_path, delay):
+    """SIGINT to ``workbench tune`` while it loads its libraries (0.5 s) or while IPOPT solves (2 s: CasADi catches
+    the interrupt there and would carry on); no report folder is left half written."""
+    import signal
+    import time
+    output = tmp_path / "out"
+    process = subprocess.Popen([*WORKBENCH, "tune", "designs/rydberg_appendix1.toml", "-o", str(output)],
+                               stdout=subprocess.PIPE, stderr=subprocess.PIPE, text=True, cwd=ROOT)
+    time.sleep(delay)
+    process.send_signal(signal.SIGINT)
+    _, err = process.communicate(timeout=120)
+    _interrupted_cleanly(process.returncode, err, output)
+
+
+BAD_EXAMPLE = '''"""A made-up reproduction: one row agrees, one differs with its reason, one differs unexplained.
+
+It checks :class:`~workbench.reproduction.Comparison` rows with ``tolerance = 0.01``; see
+:func:`workbench.reproduction.run_example` and **no** other source.
+"""
+
+from workbench.reproduction import Comparison
+
+
+def comparisons():
+    return [Comparison("agrees", 1.0, 1.0), Comparison("``x`` rounded", 1.0, 1.2, note="the :mod:`book` rounds"),
+            Comparison("unexplained", 1.0, 1.5)]
+'''
+
+
+@pytest.fixture
+def made_up_reproduction(tmp_path, monkeypatch):
+    """A working folder whose designs/examples/ holds one made-up reproduction, ``made_up``."""
+    examples = tmp_path / "designs" / "examples"
+    examples.mkdir(parents=True)
+    (examples / "made_up.py").write_text(BAD_EXAMPLE, encoding="utf-8")
+    monkeypatch.chdir(tmp_path)
+    return tmp_path
+
+
+def test_reproduce_prints_a_summary_line_and_fails_on_an_unexplained_row(made_up_reproduction, capsys):
+    output = made_up_reproduction / "out"
+    assert main(["reproduce", "-o", str(output), "--quiet"]) == 1
+    out = capsys.readouterr().out.strip().splitlines()
+    assert out[-1] == "1 reproduction run: 3 rows, 1 ok, 1 explained discrepancy, 1 failed (in made_up)"
+    page = (output / "index.html").read_text(encoding="utf-8")
+    assert '<a href="made_up/index.html"><code>made_up</code></a>' in page and "FAILED" in page
+    assert "1 / 3 agree" in page and (output / "made_up" / "index.html").is_file()
+
+
+def test_reproduce_json_keeps_stdout_json_and_the_summary_on_stderr(made_up_reproduction, capsys):
+    assert main(["reproduce", "made_up", "--json", "--no-report"]) == 1
+    captured = capsys.readouterr()
+    assert list(json.loads(captured.out)) == ["made_up"]
+    assert captured.err.strip().splitlines()[-1] == ("workbench: 1 reproduction run: 3 rows, 1 ok, 1 explained "
+                                                     "discrepancy, 1 failed (in made_up)")
+
+
+def test_reproduction_pages_render_rest_markup_as_code(made_up_reproduction, capsys):
+    output = made_up_reproduction / "out"
+    main(["reproduce", "made_up", "-o", str(output), "--quiet"])
+    page = (output / "made_up" / "index.html").read_text(encoding="utf-8")
+    assert "<code>Comparison</code> rows with <code>tolerance = 0.01</code>" in page
+    assert "<code>workbench.reproduction.run_example</code> and <strong>no</strong> other" in page
+    assert "<code>x</code> rounded" in page and "the <code>book</code> rounds" in page
+    assert not RAW_REST.search(page) and "``" not in page
+    assert "<title>A made-up reproduction" in page
+
+
+def test_reproduce_summary_of_two_shipped_examples(tmp_path, capsys):
+    assert main(["reproduce", "rydberg_4_1_1", "rydberg_ch3_valves", "-o", str(tmp_path), "--quiet"]) == 0
+    out = capsys.readouterr().out.strip().splitlines()
+    rows = [row for name in ("rydberg_4_1_1", "rydberg_ch3_valves")
+            for row in json.loads((tmp_path / name / "results.json").read_text())["rows"]]
+    ok = sum(row["ok"] for row in rows)
+    discrepancies = "discrepancy" if len(rows) - ok == 1 else "discrepancies"
+    assert out[-1] == (f"2 reproductions run: {len(rows)} rows, {ok} ok, {len(rows) - ok} explained {discrepancies}, "
+                       "0 failed")
+    page = (tmp_path / "index.html").read_text(encoding="utf-8")
+    assert page.count('<a href="') == 2
+
+
+RAW_REST = re.compile(r":(?:[a-z]+:)?[a-z]+:`")
+
+
+def test_reproduce_all_writes_an_index_linking_every_page_with_its_status(reproduced_all):
+    _, folder, printed = reproduced_all
+    rows = json.loads(printed)
+    page = (folder / "index.html").read_text(encoding="utf-8")
+    assert page.startswith("<!DOCTYPE html>") and "<script" not in page
+    for name in rows:
+        assert f'<a href="{name}/index.html"><code>{name}</code></a>' in page, name
+        assert (folder / name / "index.html").is_file()
+    total, ok = sum(len(t) for t in rows.values()), sum(row["ok"] for t in rows.values() for row in t)
+    assert f"{ok} / {total} agree" in page and "0 failed" in page
+    assert page.count('class="verdict explained"') == sum(any(not row["ok"] for row in t) for t in rows.values())
+    assert page.count('class="verdict pass"') == sum(all(row["ok"] for row in t) for t in rows.values())
+    assert not list(folder.glob(".*"))
+
+
+def test_reproduction_pages_show_no_raw_rest_markup(reproduced_all):
+    """The example scripts' docstrings use :class:, :func:, :mod: and ``literals``: the pages show code text."""
+    _, folder, printed = reproduced_all
+    for name in json.loads(printed):
+        page = (folder / name / "index.html").read_text(encoding="utf-8")
+        assert not RAW_REST.search(page) and "``" not in page, name
+    page = (folder / "manipulator_joint" / "index.html").read_text(encoding="utf-8")
+    assert "<code>RolloutTuner</code>" in page and "<strong>no numbers at all</strong>" in page
+
+
+def test_a_failing_design_gets_its_ways_forward_unless_asked_not_to(tmp_path, capsys):
+    design = ROOT / "designs" / "rydberg_appendix1.toml"
+    assert main(["analyse", str(design), "-o", str(tmp_path / "advised")]) == 1
+    printed = capsys.readouterr().out
+    assert "ways forward" in printed and "would pass       add dynamic pressure feedback" in printed
+    advice = json.loads((tmp_path / "advised" / "results.json").read_text())["advice"]
+    assert any(remedy["passed"] for remedy in advice["remedies"])
+    assert main(["analyse", str(design), "-o", str(tmp_path / "plain"), "--no-advice", "--quiet"]) == 1
+    assert json.loads((tmp_path / "plain" / "results.json").read_text())["advice"] is None
+    assert "ways forward" not in capsys.readouterr().out
+
+
+def test_export_writes_the_controller_code_from_a_results_file(tmp_path, capsys):
+    design = ROOT / "designs" / "rydberg_appendix1_pressure_feedback.toml"
+    assert main(["analyse", str(design), "-o", str(tmp_path / "report"), "--quiet"]) in (0, 1)
+    results = str(tmp_path / "report" / "results.json")
+    assert main(["export", results, "--format", "c", "-o", str(tmp_path / "code"), "--sample-time", "1 ms"]) == 0
+    assert sorted(p.suffix for p in (tmp_path / "code").iterdir()) == [".c", ".h"]
+    assert main(["export", results, "--format", "csv", "-o", str(tmp_path / "sheet"), "--quiet"]) == 0
+    assert main(["export", results, "--format", "st", "-o", str(tmp_path / "st"), "--quiet"]) == 2
+    assert "sample_time" in capsys.readouterr().err

@@ -171,7 +171,7 @@ def test_a_solver_that_gives_up_mid_run_names_the_file_and_the_section(tmp_path,
     from workbench import run
     from workbench.errors import SolverError
 
-    def gives_up(design, tune, progress):
+    def gives_up(design, tune, progress, advice=True):
         progress("comparing 3 controller(s) with the design on the nonlinear plant")
         raise SolverError("the nonlinear simulation from x = 0.5 m over 0.1 s: CVODES CV_TOO_MUCH_WORK")
 

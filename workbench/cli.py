@@ -1,15 +1,22 @@
 """The ``workbench`` command line. The only module that knows about argv, exit codes and the terminal.
 
 Exit codes: 0 every hard spec met; 1 a hard spec failed or the problem is infeasible (the report
-is still written); 2 bad input (one line on stderr, no traceback); 3 an internal error (a bug:
-one line on stderr, please report it).
+is still written); 2 bad input (one line on stderr, no traceback; a bad command line too); 3 an
+internal error (a bug: one line on stderr, please report it); 130 interrupted (Ctrl-C: one line
+``workbench: interrupted``, at any moment, the lazy imports of the numerical libraries included;
+a report being written is left as it was). A closed output pipe (``workbench list | head -1``)
+ends the command quietly with exit code 0, as the reader asked for no more.
 """
 
 from __future__ import annotations
 
 import argparse
 import dataclasses
+import difflib
 import json
+import os
+import re
+import signal
 import sys
 from pathlib import Path
 
@@ -20,6 +27,74 @@ from workbench.errors import (
     ResultsError,
     WorkbenchError,
 )
+
+
+def _entry_point() -> bool:
+    """This process is the ``workbench`` console script or ``python -m workbench`` (not a program importing main)."""
+    script = (sys.argv[:1] or [""])[0]
+    name, folder = os.path.basename(script), os.path.basename(os.path.dirname(script))
+    return os.path.splitext(name)[0] == "workbench" or (name == "__main__.py" and folder == "workbench")
+
+
+def _quiet_interrupt(signum, frame) -> None:
+    """Ctrl-C where nothing needs unwinding (the CLI still loading, the command done): one line, exit 130."""
+    try:
+        sys.stdout.flush()
+    except Exception:  # noqa: BLE001 -- a closed pipe or stream: nothing more can be said there
+        pass
+    if not _STATE["interrupted"]:
+        os.write(2, b"workbench: interrupted\n")
+    os._exit(130)
+
+
+def _interrupt(signum, frame) -> None:
+    """Ctrl-C while a command runs (SIGINT, then SIGALRM): raise KeyboardInterrupt, and again every 0.1 s until it
+    reaches :func:`main`, so that a library that catches it (CasADi's IPOPT interface logs it and returns) cannot
+    swallow it. From the first Ctrl-C on stderr is muted (no library's own interrupt messages or tracebacks) until
+    main prints the one line; main's own frame is never interrupted, so its handler runs to the end."""
+    if _STATE["handled"]:
+        return
+    if not _STATE["sigint"]:
+        _STATE["sigint"] = True
+        _mute_stderr()
+        if hasattr(signal, "setitimer"):
+            signal.signal(signal.SIGALRM, _interrupt)
+            signal.setitimer(signal.ITIMER_REAL, 0.1, 0.1)
+    if frame is not None and frame.f_code is main.__code__:
+        return  # main raises it itself where it checks
+    raise KeyboardInterrupt
+
+
+def _mute_stderr() -> None:
+    try:
+        sys.stderr.flush()
+        saved, null = os.dup(2), os.open(os.devnull, os.O_WRONLY)
+        os.dup2(null, 2)
+        os.close(null)
+        _STATE["stderr"] = saved
+    except (AttributeError, OSError, ValueError):
+        pass
+
+
+def _unmute_stderr() -> None:
+    saved = _STATE.pop("stderr", None)
+    if saved is not None:
+        try:
+            sys.stderr.flush()  # what was written meanwhile goes to /dev/null
+        except (OSError, ValueError):
+            pass
+        os.dup2(saved, 2)
+        os.close(saved)
+
+
+#: per run of :func:`main`: ``sigint`` Ctrl-C was pressed, ``handled`` main is handling it, ``interrupted`` the one
+#: line was printed, ``outputs`` the report folders the command writes
+_STATE = {"sigint": False, "handled": False, "interrupted": False, "outputs": []}
+#: the console script is quiet on Ctrl-C from its first import to its last instruction (``main`` lets the interrupt
+#: unwind while a command runs, so that report writes clean up after themselves)
+ENTRY_POINT = _entry_point()
+if ENTRY_POINT:
+    signal.signal(signal.SIGINT, _quiet_interrupt)
 
 
 def models() -> tuple[type, ...]:
@@ -110,6 +185,38 @@ class Terminal:
         print(text)
 
 
+def _writes(directory) -> None:
+    """Note a report folder the command is about to write: an interrupt removes what its write left half done."""
+    _STATE["outputs"].append(Path(directory))
+
+
+def _clean_interrupted_writes() -> None:
+    """After Ctrl-C: remove this process's staging and retired siblings of the report folders it was writing
+    (:func:`workbench.report.folder.clean_leftovers`; each write cleans up after itself, this catches a second
+    Ctrl-C during that cleanup). Nothing is imported for a command that wrote no report."""
+    folder = sys.modules.get("workbench.report.folder")
+    if folder is None:
+        return
+    for directory in _STATE["outputs"]:
+        try:
+            folder.clean_leftovers(Path(os.path.realpath(directory)))
+        except OSError:
+            pass
+
+
+def did_you_mean(word, choices) -> str:
+    """``"; did you mean 'X'?"`` for the choice closest to a misspelt ``word`` (difflib), or ``""``.
+
+    Examples
+    --------
+    >>> did_you_mean("spec", ["plants", "specs"]), did_you_mean("zzz", ["plants"])
+    ("; did you mean 'specs'?", '')
+    """
+    names = {str(choice).lower(): str(choice) for choice in choices}
+    close = difflib.get_close_matches(str(word).lower(), list(names), n=1)
+    return f"; did you mean {names[close[0]]!r}?" if close else ""
+
+
 def _number(value) -> str:
     """4 significant digits; the JSON strings "inf"/"nan" as they are."""
     return value if isinstance(value, str) else f"{value:.4g}"
@@ -156,6 +263,13 @@ def _results_summary(results: dict) -> str:
             lines.append(f"  conflicting specs: {', '.join(tuning['conflicting'])}")
     if tuning is not None and tuning.get("at_bounds"):
         lines.append(f"  note: tuned parameter(s) ended at a bound: {', '.join(tuning['at_bounds'])}")
+    advice = results.get("advice")
+    if advice and advice["remedies"]:
+        lines.append("  ways forward (each re-tuned and certified; see the report):")
+        for remedy in advice["remedies"]:
+            measured = ", ".join(f"{v['kind']} {_number(v['value'])} {v['unit']}" for v in remedy["verdicts"])
+            outcome = "would pass      " if remedy["passed"] else "would still fail"
+            lines.append(f"    {outcome} {remedy['change']}" + (f" ({measured})" if measured else ""))
     return "\n".join(lines)
 
 
@@ -166,6 +280,7 @@ def _percent(value) -> str:
 def _write_design_report(results: dict, directory: Path, terminal: Terminal) -> None:
     """``results.json`` and ``index.html`` of a design run (:func:`workbench.report.write_report`)."""
     from workbench.report import write_report
+    _writes(directory)
     write_report(results, directory, with_results=True)
     terminal.progress(f"wrote {directory / 'index.html'} and {directory / 'results.json'}")
 
@@ -203,7 +318,7 @@ def command_run(arguments, terminal: Terminal, tune: bool) -> int:
         stage.append(message)
         terminal.progress(message)
     try:
-        results = finite_json(run_design(design, tune=tune, progress=progress))
+        results = finite_json(run_design(design, tune=tune, progress=progress, advice=not arguments.no_advice))
     except DesignFileError:
         raise
     except WorkbenchError as error:  # a solver that gave up on this design's numbers: name the file and the section
@@ -250,8 +365,8 @@ def _reproductions() -> dict[str, Path]:
     return found
 
 
-def _reproduce(path: Path, directory: Path | None, terminal: Terminal) -> list[dict]:
-    """The rows of one reproduction; with ``directory``, its report is written there too."""
+def _reproduce(path: Path, directory: Path | None, terminal: Terminal) -> tuple[str, list[dict]]:
+    """The title and the rows of one reproduction; with ``directory``, its report is written there too."""
     from workbench.design import load_design
     from workbench.report import write_example_report
     from workbench.reproduction import run_example
@@ -260,27 +375,48 @@ def _reproduce(path: Path, directory: Path | None, terminal: Terminal) -> list[d
     if path.suffix == ".py":
         report = run_example(path)
         if directory is not None:
+            _writes(directory)
             terminal.progress(f"wrote {write_example_report(report, directory)}")
-        return report.to_json()["rows"]
+        return report.title, report.to_json()["rows"]
     design = load_design(path)
     results = finite_json(run_design(design, tune=design.tuner.enabled, progress=terminal.progress))
     if directory is not None:
         _write_design_report(results, directory, terminal)
-    return results["reproduction"]
+    return design.title, results["reproduction"]
+
+
+def _reproduction_summary(counts: dict[str, dict]) -> str:
+    """One line: reproductions run, rows, ok, explained discrepancies, failed (and which reproductions failed)."""
+    total = {key: sum(count[key] for count in counts.values()) for key in ("rows", "ok", "explained", "failed")}
+    failed = [name for name, count in counts.items() if count["failed"]]
+    return (f"{len(counts)} reproduction{'' if len(counts) == 1 else 's'} run: {total['rows']} rows, {total['ok']} ok, "
+            f"{total['explained']} explained discrepanc{'y' if total['explained'] == 1 else 'ies'}, "
+            f"{total['failed']} failed" + (f" (in {', '.join(failed)})" if failed else ""))
 
 
 def command_reproduce(arguments, terminal: Terminal) -> int:
+    """Run the reproductions, print their rows and a summary line; write each page and the folder's index.html.
+    Exit 1 if a row failed (it differs with no explanation recorded, or was not computed)."""
+    from workbench.reproduction import tally
     from workbench.serialization import finite_json
     available = _reproductions()
     names = sorted(available) if arguments.all or not arguments.names else arguments.names
     unknown = [name for name in names if name not in available]
     if unknown:
-        raise DesignFileError(f"no reproduction called {unknown[0]!r}; available: {sorted(available)}")
+        suggestion = did_you_mean(unknown[0], available)
+        listed = f" (available: {sorted(available)})" if suggestion else f"; available: {sorted(available)}"
+        raise DesignFileError(f"no reproduction called {unknown[0]!r}{suggestion}{listed}")
     folder = None if arguments.no_report else Path(arguments.output or Path("reports") / "reproductions")
-    rows = {}
+    titles, rows = {}, {}
     for name in names:
         terminal.progress(f"reproducing {name}")
-        rows[name] = _reproduce(available[name], None if folder is None else folder / name, terminal)
+        titles[name], rows[name] = _reproduce(available[name], None if folder is None else folder / name, terminal)
+    counts = {name: tally(table) for name, table in rows.items()}
+    if folder is not None:
+        from workbench.report import write_reproductions_index
+        entries = [{"name": name, "title": titles[name], "file": str(available[name]), "href": f"{name}/index.html",
+                    **counts[name]} for name in rows]
+        terminal.progress(f"wrote {write_reproductions_index(entries, folder)}")
     if arguments.json:
         terminal.out(json.dumps(finite_json(rows), indent=1, ensure_ascii=False))
     else:
@@ -292,9 +428,13 @@ def command_reproduce(arguments, terminal: Terminal) -> int:
                 error = "-" if row["rel_error"] is None else f"{row['rel_error']:8.2%}"
                 terminal.out(f"  {row['quantity']:60s} {row['published']:11.4g} {computed:>11s} {error:>8s}  "
                              f"{'yes' if row['ok'] else 'NO '} {row['note']}")
+    summary = _reproduction_summary(counts)
+    if arguments.json:
+        terminal.progress(summary)  # stdout is the JSON alone
+    else:
+        terminal.out(summary)
     # a row that is not ok must explain itself; an unexplained failure is a failed reproduction
-    return 1 if any(not row["ok"] and "no explanation recorded" in row["note"] for table in rows.values()
-                    for row in table) else 0
+    return 1 if any(count["failed"] for count in counts.values()) else 0
 
 
 def command_baseline(arguments, terminal: Terminal) -> int:
@@ -338,72 +478,222 @@ def command_report(arguments, terminal: Terminal) -> int:
     return 0 if results.get("passed") else 1
 
 
+#: ``workbench list TOPIC``: the blocks each topic shows
+LIST_TOPICS = ("plants", "controllers", "specs", "comparison")
+
+
+def command_export(arguments, terminal: Terminal) -> int:
+    """``export``: the designed controller as a parameter sheet (csv, json) or its sampled law (c, st)."""
+    from workbench.export import write_export
+    from workbench.units import to_si
+    sample_time = None if arguments.sample_time is None else to_si(
+        float(arguments.sample_time) if _is_number(arguments.sample_time) else arguments.sample_time, "s")
+    for path in write_export(Path(arguments.results), arguments.format, Path(arguments.output), sample_time):
+        terminal.progress(f"wrote {path}")
+    return 0
+
+
+def _is_number(text: str) -> bool:
+    try:
+        float(text)
+    except ValueError:
+        return False
+    return True
+
+
 def command_list(arguments, terminal: Terminal) -> int:
     from workbench import specs
-    blocks = ([describe(model) for model in models()] + [describe_spec(cls) for cls in specs.SPECS.values()]
-              + describe_contenders())
+    topic = getattr(arguments, "topic", None)
+    blocks = []
+    for model in models():
+        kind = "plants" if model.__module__.startswith("workbench.plants") else "controllers"
+        if topic in (None, kind):
+            blocks.append(describe(model))
+    if topic in (None, "specs"):
+        blocks += [describe_spec(cls) for cls in specs.SPECS.values()]
+    if topic in (None, "comparison"):
+        blocks += describe_contenders()
     terminal.out("\n\n".join(blocks))
     return 0
 
 
+class ArgumentParser(argparse.ArgumentParser):
+    """argparse with one-line errors (exit 2) and a "did you mean" for a misspelt choice (a command, a list topic)."""
+
+    def error(self, message: str):
+        hint = f"see '{self.prog} --help'"
+        invalid = re.search(r"invalid choice: '?([^'\s]+)'?", message)
+        if invalid:
+            choices = [choice for action in self._actions if action.choices for choice in action.choices]
+            message = re.sub(r"\s*\(choose from .*\)$", "", message) + did_you_mean(invalid[1], choices)
+            hint = f"choose from {', '.join(map(str, choices))}; {hint}"
+        self.exit(2, f"{self.prog}: error: {message} ({hint})\n")
+
+
+QUIET = "no progress lines on stderr (warnings and errors still show)"
+EPILOG = """\
+exit codes: 0 every hard spec met (or the command succeeded), 1 a hard spec failed or the problem
+is infeasible (the report is still written; reproduce: a row differs unexplained),
+2 bad input (one line naming the file, the key, the value and the valid choices), 3 an internal
+error (a bug), 130 interrupted (Ctrl-C). A closed output pipe (workbench list | head -1) ends the
+command quietly with 0.
+
+Numbers in design files are SI; strings carry units ("210 bar", "90 L/min", "50 Hz").
+`workbench list` shows every kind with its parameters and units."""
+
+
 def build_parser() -> argparse.ArgumentParser:
-    parser = argparse.ArgumentParser(prog="workbench", description="Controller design for electro-hydraulic servos.")
-    parser.add_argument("--version", action="version", version=f"workbench {__version__}")
-    commands = parser.add_subparsers(dest="command", required=True)
+    """The command line: one sub-parser per command, each argument with its help (a new command adds a block)."""
+    parser = ArgumentParser(prog="workbench", description="Controller design for electro-hydraulic servos: size, "
+                            "tune and certify a design file,\nreproduce the textbook examples.", epilog=EPILOG,
+                            formatter_class=argparse.RawDescriptionHelpFormatter)
+    parser.add_argument("--version", action="version", version=f"workbench {__version__}",
+                        help="print the version and exit")
+    commands = parser.add_subparsers(dest="command", required=True, title="commands", metavar="COMMAND")
     for name, help_text, tune in (("tune", "size (if requirements are given), tune, certify, write the report", True),
                                   ("analyse", "certify the design with its given gains and write the report", False)):
-        command = commands.add_parser(name, help=help_text)
-        command.add_argument("design", help="TOML design file")
-        command.add_argument("-o", "--output", help="report folder (default reports/<design name>/)")
-        command.add_argument("--json", action="store_true", help="print results.json to stdout")
-        command.add_argument("--quiet", action="store_true", help="no progress messages")
+        command = commands.add_parser(name, help=help_text, description=help_text[0].upper() + help_text[1:] + ".")
+        command.add_argument("design", help="TOML design file (see designs/rydberg_appendix1.toml)")
+        command.add_argument("-o", "--output", metavar="DIR",
+                             help="report folder for index.html and results.json (default reports/<design name>/); "
+                                  "an existing one may hold nothing but an earlier report")
+        command.add_argument("--json", action="store_true", help="print results.json to stdout instead of the summary")
+        command.add_argument("--no-advice", action="store_true",
+                             help="when a hard spec fails, skip trying the remedies (each a re-tune and certificate)")
+        command.add_argument("--quiet", action="store_true", help=QUIET)
         command.set_defaults(run=lambda a, t, tune=tune: command_run(a, t, tune))
-    size = commands.add_parser("size", help="the Appendix-1 sizing derivation only")
-    size.add_argument("design")
-    size.add_argument("--json", action="store_true")
-    size.add_argument("--quiet", action="store_true")
+    size = commands.add_parser("size", help="the Appendix-1 sizing derivation only",
+                               description="Print the Appendix-1 sizing derivation of a design's [requirements].")
+    size.add_argument("design", help="TOML design file with a [requirements] section")
+    size.add_argument("--json", action="store_true", help="print the sizing steps as JSON")
+    size.add_argument("--quiet", action="store_true", help=QUIET)
     size.set_defaults(run=command_size)
-    reproduce = commands.add_parser("reproduce", help="run the textbook reproductions: published vs computed")
-    reproduce.add_argument("names", nargs="*", help="design or example names (default: all)")
-    reproduce.add_argument("--all", action="store_true")
-    reproduce.add_argument("--json", action="store_true")
-    reproduce.add_argument("-o", "--output", help="report folder (default reports/reproductions/; one sub-folder each)")
-    reproduce.add_argument("--no-report", action="store_true", help="print the rows only, write no reports")
-    reproduce.add_argument("--quiet", action="store_true")
+    reproduce = commands.add_parser(
+        "reproduce", help="run the textbook reproductions: published vs computed",
+        description="Run the design files with [[published]] values and the example scripts in designs/examples/, "
+                    "print published vs computed and a summary line, write each one's page and an index.html "
+                    "linking them. Exit 1 only if a row differs with no explanation recorded (or "
+                    "was not computed).")
+    reproduce.add_argument("names", nargs="*", metavar="NAME",
+                           help="design or example script name, e.g. rydberg_4_1_1 (default: all)")
+    reproduce.add_argument("--all", action="store_true", help="run every reproduction (the default without NAME)")
+    reproduce.add_argument("--json", action="store_true",
+                           help="print the rows as JSON, by name (the summary line goes to stderr)")
+    reproduce.add_argument("-o", "--output", metavar="DIR",
+                           help="report folder (default reports/reproductions/): DIR/NAME/index.html for each and "
+                                "DIR/index.html linking them")
+    reproduce.add_argument("--no-report", action="store_true", help="print the rows only, write no pages")
+    reproduce.add_argument("--quiet", action="store_true", help=QUIET)
     reproduce.set_defaults(run=command_reproduce)
-    baseline = commands.add_parser("baseline", help="re-tune designs and compare with their committed tuned results")
-    baseline.add_argument("designs", nargs="+", help="TOML design files")
+    baseline = commands.add_parser(
+        "baseline", help="re-tune designs and compare with their committed tuned results",
+        description="Re-tune each design and compare with its committed baseline (exit 1 on drift).")
+    baseline.add_argument("designs", nargs="+", metavar="DESIGN", help="TOML design file(s)")
     baseline.add_argument("--update", action="store_true", help="rewrite the baselines instead of comparing")
-    baseline.add_argument("--folder", default=str(Path("tuning") / "baselines"),
+    baseline.add_argument("--folder", default=str(Path("tuning") / "baselines"), metavar="DIR",
                           help="baseline folder (default tuning/baselines/)")
-    baseline.add_argument("--quiet", action="store_true")
+    baseline.add_argument("--quiet", action="store_true", help=QUIET)
     baseline.set_defaults(run=command_baseline)
-    report = commands.add_parser("report", help="re-render index.html from a results.json")
-    report.add_argument("results")
-    report.add_argument("-o", "--output")
-    report.add_argument("--quiet", action="store_true")
+    report = commands.add_parser("report", help="re-render index.html from a results.json",
+                                 description="Re-render index.html from a results.json (exit 1 if it records a "
+                                             "failed hard spec).")
+    report.add_argument("results", metavar="RESULTS.json", help="results.json written by `workbench tune` or `analyse`")
+    report.add_argument("-o", "--output", metavar="DIR",
+                        help="folder for index.html (default: the folder of RESULTS.json)")
+    report.add_argument("--quiet", action="store_true", help=QUIET)
     report.set_defaults(run=command_report)
-    listing = commands.add_parser("list", help="plants, controllers and specs with their parameters and units")
-    listing.add_argument("--quiet", action="store_true")
+    listing = commands.add_parser("list", help="plants, controllers and specs with their parameters and units",
+                                  description="The plants, controllers, specs and comparison controllers a design "
+                                              "file may name, with their parameters, units and defaults.")
+    listing.add_argument("topic", nargs="?", choices=LIST_TOPICS, metavar="TOPIC",
+                         help=f"show only one of: {', '.join(LIST_TOPICS)} (default: everything)")
+    listing.add_argument("--quiet", action="store_true", help="accepted for symmetry: list prints no progress")
     listing.set_defaults(run=command_list)
+    export = commands.add_parser(
+        "export", help="the designed controller as a parameter sheet (csv, json) or code (c, st)",
+        description="Export the designed controller of a results.json: a parameter sheet with units (csv, json), "
+                    "or its sampled control law as C99 (header and implementation) or IEC 61131-3 Structured "
+                    "Text (c, st). The code is rebuilt from the design file the results name (refused if it "
+                    "changed since the run).")
+    export.add_argument("results", metavar="RESULTS.json", help="results.json written by `workbench tune` or `analyse`")
+    export.add_argument("--format", required=True, choices=("c", "st", "csv", "json"), help="what to write")
+    export.add_argument("-o", "--output", required=True, metavar="DIR",
+                        help="folder for the exported files (not a report folder: a report folder holds only its report)")
+    export.add_argument("--sample-time", metavar="TIME",
+                        help='sample time of a continuous design\'s law for c and st, e.g. "1 ms" (a bare number is s)')
+    export.add_argument("--quiet", action="store_true", help=QUIET)
+    export.set_defaults(run=command_export)
     return parser
 
 
+def _mute_output() -> None:
+    """After a closed pipe: point stdout and stderr at /dev/null, so that flushing them at exit raises nothing."""
+    null = os.open(os.devnull, os.O_WRONLY)
+    for stream in (sys.stdout, sys.stderr):
+        try:
+            os.dup2(null, stream.fileno())
+        except (AttributeError, OSError, ValueError):
+            pass
+    os.close(null)
+
+
+def _interrupted(entry: bool) -> int:
+    """The end of an interrupted command: stderr back, leftovers of report writes removed, one line, 130."""
+    if entry:
+        if hasattr(signal, "setitimer"):
+            signal.setitimer(signal.ITIMER_REAL, 0)
+        signal.signal(signal.SIGINT, _quiet_interrupt)
+        _unmute_stderr()
+    _clean_interrupted_writes()
+    print("workbench: interrupted", file=sys.stderr, flush=True)
+    _STATE["interrupted"] = True
+    return 130
+
+
 def main(argv: list[str] | None = None) -> int:
-    """Entry point of the console script; returns the exit code."""
-    arguments = build_parser().parse_args(argv)
-    terminal = Terminal(getattr(arguments, "quiet", False))
+    """Entry point of the console script; returns the exit code.
+
+    A closed pipe on stdout or stderr returns 0 without a word; Ctrl-C (:class:`KeyboardInterrupt`), while a
+    command runs or while it imports the numerical libraries, prints ``workbench: interrupted`` and returns 130.
+    In the console script (``argv`` None) an interrupt that a library catches is raised again (:func:`_interrupt`)
+    and one before or after this function exits the same way (:func:`_quiet_interrupt`)."""
+    _STATE.update(sigint=False, handled=False, interrupted=False, outputs=[])
+    entry = ENTRY_POINT and argv is None
+    if entry:
+        signal.signal(signal.SIGINT, _interrupt)
     try:
-        return arguments.run(arguments, terminal)
+        try:
+            try:
+                arguments = build_parser().parse_args(argv)
+            except SystemExit:  # --help, --version, a bad command line: their text must reach a closed pipe now
+                sys.stdout.flush()
+                raise
+            terminal = Terminal(getattr(arguments, "quiet", False))
+            code = arguments.run(arguments, terminal)
+            if _STATE["sigint"]:
+                raise KeyboardInterrupt  # a library caught it and carried on
+            sys.stdout.flush()  # a closed pipe shows here, not at the interpreter's exit
+            return code
+        except Exception as error:
+            if _STATE["sigint"]:  # a library turned the interrupt into an error of its own
+                raise KeyboardInterrupt from error
+            raise
+    except KeyboardInterrupt:
+        _STATE["handled"] = True
+        return _interrupted(entry)
     except WorkbenchError as error:
         print(f"workbench: error: {error}", file=sys.stderr)
         return 2
-    except KeyboardInterrupt:
-        print("workbench: interrupted", file=sys.stderr)
-        return 130
+    except BrokenPipeError:  # the reader went away (``| head``): it asked for no more, so no error either
+        if entry:
+            _mute_output()
+        return 0
     except Exception as error:  # noqa: BLE001 -- a bug: one line, no traceback (WORKBENCH_DEBUG is not consulted)
         print(f"workbench: internal error: {type(error).__name__}: {error}", file=sys.stderr)
         return 3
+    finally:
+        if entry:
+            signal.signal(signal.SIGINT, _quiet_interrupt)
 
 
 if __name__ == "__main__":

@@ -12,6 +12,7 @@ See ``designs/rydberg_appendix1.toml`` for a complete example.
 from __future__ import annotations
 
 import dataclasses
+import difflib
 import hashlib
 import math
 import tomllib
@@ -21,6 +22,7 @@ from pathlib import Path
 from workbench import controllers, plants, specs
 from workbench.analysis.closed_loop import loop_points
 from workbench.errors import DesignFileError, ParameterError, WorkbenchError, shown
+from workbench.plants import sanity
 from workbench.plants.sanity import check_servo
 from workbench.sizing import (
     PositionServoRequirements,
@@ -253,13 +255,52 @@ class Design:
             raise DesignFileError(f"{self.source}: {error}") from error
 
 
-class _Table:
-    """A TOML table being read: remembers its key path and which keys were used."""
+def closest(word, choices, cutoff: float = 0.6) -> str | None:
+    """The choice closest to a misspelt ``word`` (difflib, case ignored), or ``None``."""
+    if not isinstance(word, str):
+        return None
+    names = {str(choice).lower(): str(choice) for choice in choices}
+    close = difflib.get_close_matches(word.lower(), list(names), n=1, cutoff=cutoff)
+    return names[close[0]] if close else None
 
-    def __init__(self, data, path: str, source: str):
+
+def did_you_mean(word, choices, cutoff: float = 0.6) -> str:
+    """``"; did you mean 'X'?"`` for the choice closest to a misspelt ``word`` (:func:`closest`), or ``""``.
+
+    Examples
+    --------
+    >>> did_you_mean("gain_margins", ["gain_margin", "phase_margin"])
+    "; did you mean 'gain_margin'?"
+    >>> did_you_mean("happiness", ["gain_margin"])
+    ''
+    """
+    match = closest(word, choices, cutoff)
+    return "" if match is None else f"; did you mean {match!r}?"
+
+
+def choice_error(value, choices, what: str = "one of") -> str:
+    """``"'gain_margins' is not valid; did you mean 'gain_margin'? (valid: [...])"``, or without a close choice
+    ``"'happiness' is not one of [...]"`` (``what`` names the set: ``"a loop-breaking point of this controller"``)."""
+    valid = sorted(choices)
+    suggestion = did_you_mean(value, valid)
+    if suggestion:
+        return f"{shown(value)} is not {'valid' if what == 'one of' else what}{suggestion} (valid: {valid})"
+    return f"{shown(value)} is not {what} {valid}" if what == "one of" else f"{shown(value)} is not {what}; valid: {valid}"
+
+
+class _Table:
+    """A TOML table being read: remembers its key path, which keys were used and which are expected.
+
+    ``bare`` (shared by every table of one file) records the numbers given without a unit in a dimensional field,
+    by key path: bare numbers are SI, and a physically absurd one is the first suspect of a refusal.
+    """
+
+    def __init__(self, data, path: str, source: str, bare: dict | None = None):
         if not isinstance(data, dict):
             raise DesignFileError(f"{source}: {path or 'the file'} must be a table, got {type(data).__name__}")
         self.data, self.path, self.source, self.used = data, path, source, set()
+        self.expected: set[str] = set()  # valid keys not read yet: never suggested for a missing one
+        self.bare = {} if bare is None else bare
 
     def key(self, name: str) -> str:
         return f"{self.path}.{name}" if self.path else name
@@ -270,22 +311,37 @@ class _Table:
     def has(self, name: str) -> bool:
         return name in self.data
 
+    def expect(self, names) -> None:
+        """Declare valid keys before reading them (a missing required key is then not taken for their misspelling)."""
+        self.expected.update(names)
+
     def raw(self, name: str, default=MISSING):
         self.used.add(name)
         if name not in self.data:
             if default is MISSING:
-                raise self.error(name, "is required")
+                raise self.error(name, f"is required{self.misspelt(name)}")
             return default
         return self.data[name]
+
+    def misspelt(self, name: str) -> str:
+        """``"; the table has 'suply_pressure': did you mean 'supply_pressure'?"`` for an unknown key close to ``name``."""
+        match = closest(name, [key for key in self.data if key not in self.used | self.expected], cutoff=0.5)
+        return "" if match is None else f"; the table has {shown(match)}: did you mean {name!r}?"
+
+    def _note_bare(self, name: str, value, unit: str) -> None:
+        if not isinstance(value, bool) and isinstance(value, (int, float)) and unit not in ("", "dB", "deg", "rad"):
+            self.bare[self.key(name)] = (value, unit)
 
     def number(self, name: str, unit: str, default=MISSING):
         value = self.raw(name, default)
         if value is default and default is not MISSING:
             return value
         try:
-            return to_si(value, unit)
+            result = to_si(value, unit)
         except UnitError as error:
             raise self.error(name, f"{error} (expected {unit or 'a dimensionless number'})") from error
+        self._note_bare(name, value, unit)
+        return result
 
     def text(self, name: str, choices=None, default=MISSING, maximum: int = MAX_TEXT) -> str:
         value = self.raw(name, default)
@@ -294,7 +350,7 @@ class _Table:
         if not isinstance(value, str):
             raise self.error(name, f"must be a string, got {type(value).__name__} {shown(value)}")
         if choices is not None and value not in choices:
-            raise self.error(name, f"{shown(value)} is not one of {sorted(choices)}")
+            raise self.error(name, choice_error(value, choices))
         if len(value) > maximum:
             raise self.error(name, f"is {len(value)} characters long; at most {maximum}")
         return value
@@ -326,7 +382,7 @@ class _Table:
         if name not in self.data and default is None:
             self.used.add(name)
             return None
-        return _Table(self.raw(name, default), self.key(name), self.source)
+        return _Table(self.raw(name, default), self.key(name), self.source, self.bare)
 
     def tables(self, name: str, maximum: int = MAX_TABLES) -> list[_Table]:
         value = self.raw(name, [])
@@ -334,21 +390,28 @@ class _Table:
             raise self.error(name, f"must be an array of tables ([[{self.key(name)}]]), got {type(value).__name__}")
         if len(value) > maximum:
             raise self.error(name, f"has {len(value)} entries; at most {maximum}")
-        return [_Table(item, f"{self.key(name)}[{k}]", self.source) for k, item in enumerate(value)]
+        return [_Table(item, f"{self.key(name)}[{k}]", self.source, self.bare) for k, item in enumerate(value)]
 
-    def done(self) -> None:
-        unknown = sorted(set(self.data) - self.used)
+    def done(self, valid=None) -> None:
+        """Refuse the keys that were not read (``valid``: the table's keys, if not exactly those read)."""
+        valid = sorted(self.used if valid is None else valid)
+        unknown = sorted(key for key in self.data if key not in valid)
         if unknown:
-            valid = sorted(self.used)
             where = f"in [{self.path}]" if self.path else "at the top level"
+            match = closest(unknown[0], valid)
             name = (f"unknown key {shown(self.key(unknown[0]))}" if unknown[0].strip()
                     else f"an empty key name {shown(unknown[0])} {where}")
-            raise DesignFileError(f"{self.source}: {name}; valid keys here: {valid}")
+            if match is None:
+                raise DesignFileError(f"{self.source}: {name}; valid keys here: {valid}")
+            raise DesignFileError(f"{self.source}: {name}; did you mean {shown(self.key(match))}? "
+                                  f"(valid keys here: {valid})")
 
 
 def _build(cls, table: _Table, skip=(), **fixed):
-    """An instance of the dataclass ``cls`` from the table, reading every field of :data:`UNITS`."""
+    """An instance of the dataclass ``cls`` from the table, reading every field of :data:`UNITS`; the fields of
+    :data:`WRITTEN_RANGES` are judged as written before ``cls`` checks them against each other."""
     values = dict(fixed)
+    table.expect(UNITS[cls])
     for field in dataclasses.fields(cls):
         if field.name in values or field.name in skip or field.name not in UNITS[cls]:
             continue
@@ -357,20 +420,95 @@ def _build(cls, table: _Table, skip=(), **fixed):
         if value is not None:
             values[field.name] = value
     table.done()
+    for name, limits in WRITTEN_RANGES.get(cls, {}).items():
+        if name in values and name in table.data:
+            _check_written(table, name, values[name], limits)
     return _construct(cls, table, values)
+
+
+#: fields with a universal physical range (:mod:`workbench.plants.sanity`), judged as the user wrote them before any
+#: check that combines them with other keys (a valve drop below the supply pressure) or derives a quantity from them
+#: (the sizing, ωh): the refusal names the key that was written, not the first derived quantity that trips on it
+WRITTEN_RANGES = {
+    PositionServoRequirements: {"supply_pressure": sanity.SUPPLY_PRESSURE, "bulk_modulus": sanity.BULK_MODULUS},
+    plants.ValveControlledServo: {"supply_pressure": sanity.SUPPLY_PRESSURE},
+    plants.Fluid: {"bulk_modulus": sanity.BULK_MODULUS},
+    plants.FourWayValve: {"rated_flow": sanity.RATED_FLOW},
+    plants.ThreeWayValve: {"rated_flow": sanity.RATED_FLOW},
+    plants.FirstOrderValve: {"bandwidth": sanity.VALVE_BANDWIDTH},
+    plants.SecondOrderValve: {"natural_frequency": sanity.VALVE_BANDWIDTH},
+}
+#: the units a bare number (SI) may have been meant in, tried for the "did you mean" of a key with a range
+MEANT_UNITS = {"Pa": ("bar", "MPa", "kPa", "GPa", "psi"), "m^3/s": ("L/min", "L/s", "cm^3/s", "gal/min"),
+               "rad/s": ("Hz",)}
+
+
+def _check_written(table: _Table, name: str, value: float, limits: sanity.Range) -> None:
+    """Refuse a value outside ``limits.refused`` under its own key (values <= 0 are left to the model's own check)."""
+    low, high = limits.refused
+    if not value > 0 or low <= value <= high:
+        return
+    key, unit = table.key(name), f" {limits.unit}" if limits.unit else ""
+    word = limits.too_low if value < low else "outside physical sense"
+    raise DesignFileError(f"{table.source}: {key} = {value:.4g}{unit} is {word} (expected {low:.3g} to {high:.3g}"
+                          f"{unit}: {limits.why}){_bare_hint(table.bare, key, limits)}")
+
+
+def _written(value) -> str:
+    """A number as a TOML file would show it."""
+    return repr(value)
+
+
+def _bare_hint(bare: dict, key: str, limits: sanity.Range | None = None) -> str:
+    """``'; bare numbers are SI: 210 is 210 Pa; did you mean "210 bar"?'`` if ``key`` was a bare number (the unit is
+    guessed from :data:`MEANT_UNITS` where ``limits`` give a usual range to land in), else ``""``."""
+    if key not in bare:
+        return ""
+    value, unit = bare[key]
+    hint = f"; bare numbers are SI: {_written(value)} is {_written(value)} {unit}"
+    meant = _meant_unit(value, unit, limits)
+    return hint + (f'; did you mean "{_written(value)} {meant}"?' if meant else "")
+
+
+def _meant_unit(value, unit: str, limits: sanity.Range | None) -> str | None:
+    """The unit of :data:`MEANT_UNITS` that puts ``value`` closest to the middle of the usual range, if any does."""
+    if limits is None or not value > 0:
+        return None
+    low, high = limits.usual
+    best, distance = None, math.inf
+    for meant in MEANT_UNITS.get(unit, ()):
+        try:
+            si = to_si(f"{_written(value)} {meant}", unit)
+        except UnitError:
+            continue
+        if low <= si <= high:
+            off = abs(math.log(si) - (math.log(low) + math.log(high)) / 2) if low > 0 else 0.0
+            if off < distance:
+                best, distance = meant, off
+    return best
+
+
+def _suspects(bare: dict, section: str, exclude: str = "") -> str:
+    """``"; bare numbers are SI: requirements.stroke = 1000 is 1000 m"`` for the bare numbers of ``section``."""
+    listed = [f"{key} = {_written(value)} is {_written(value)} {unit}" for key, (value, unit) in bare.items()
+              if key.split(".")[0].split("[")[0] == section and key != exclude]
+    return f"; bare numbers are SI: {', '.join(listed[:3])}{' ...' if len(listed) > 3 else ''}" if listed else ""
 
 
 def _construct(cls, table: _Table, values: dict):
     """``cls(**values)``; a refused parameter that is a key of ``table`` is named by its key path."""
+    section = table.path.split(".")[0].split("[")[0]
     try:
         return cls(**values)
     except ParameterError as error:
         if error.name not in table.data:
-            raise DesignFileError(f"{table.source}: {table.path}: {error}") from error
-        raise DesignFileError(f"{table.source}: {table.key(error.name)} = {shown(error.value)} is invalid: must be "
-                              f"{error.valid} ({error.owner or cls.__name__})") from error
+            raise DesignFileError(f"{table.source}: {table.path}: {error}{_suspects(table.bare, section)}") from error
+        key = table.key(error.name)
+        hint = _bare_hint(table.bare, key) or _suspects(table.bare, section, exclude=key)
+        raise DesignFileError(f"{table.source}: {key} = {shown(error.value)} is invalid: must be "
+                              f"{error.valid} ({error.owner or cls.__name__}){hint}") from error
     except WorkbenchError as error:
-        raise DesignFileError(f"{table.source}: {table.path}: {error}") from error
+        raise DesignFileError(f"{table.source}: {table.path}: {error}{_suspects(table.bare, section)}") from error
 
 
 def _kind(table: _Table, catalogue: dict):
@@ -396,6 +534,8 @@ def _plant(table: _Table) -> plants.ValveControlledServo:
               "supply_pressure": table.number("supply_pressure", "Pa"),
               "transducer_gain": table.number("transducer_gain", "V/m", 1.0)}
     table.done()
+    for name, limits in WRITTEN_RANGES[plants.ValveControlledServo].items():
+        _check_written(table, name, values[name], limits)
     return _construct(plants.ValveControlledServo, table, values)
 
 
@@ -406,7 +546,8 @@ def _sized_plant(table: _Table) -> tuple[plants.ValveControlledServo, PositionSe
         sizing = size_position_servo(requirements)
     except (WorkbenchError, ValueError, ArithmeticError) as error:
         raise DesignFileError(f"{table.source}: requirements: the sizing fails ({type(error).__name__}: {error}); "
-                              "check the magnitudes of the requirements") from error
+                              f"check the magnitudes of the requirements{_suspects(table.bare, 'requirements')}"
+                              ) from error
     servo = sizing.servo()
     if dynamics is not None:
         valve = dataclasses.replace(servo.valve, dynamics=_build(_kind(dynamics, DYNAMICS), dynamics))
@@ -419,10 +560,11 @@ def _element(cls, table: _Table):
     values, bounds = {}, {}
     units = UNITS[cls]
     tunable = cls.parameter_units
+    table.expect([*units, "name", "kind"])
     for field in dataclasses.fields(cls):
         required = field.default is dataclasses.MISSING and field.default_factory is dataclasses.MISSING
         if required and not table.has(field.name):
-            raise table.error(field.name, "is required")
+            raise table.error(field.name, f"is required{table.misspelt(field.name)}")
     for name, unit in units.items():
         if not table.has(name):
             continue
@@ -465,6 +607,7 @@ def _spec(table: _Table) -> specs.Spec:
     """A spec: its ``limit`` in the spec's unit and its extra fields; required exactly where the class has no default."""
     cls = specs.SPECS[table.text("kind", specs.SPECS)]
     units = {"limit": cls.unit, **SPEC_FIELDS.get(cls.kind, {})}
+    table.expect([field.name for field in dataclasses.fields(cls)])
     values = {"hard": table.flag("hard", True)}
     for field in dataclasses.fields(cls):
         if field.name in TEXT_FIELDS:
@@ -487,9 +630,10 @@ def _check_loop_points(spec_list, controller, source: str) -> None:
     points = [name for name, _ in loop_points(controller)]
     for k, spec in enumerate(spec_list):
         at = getattr(spec, "at", specs.frequency.EVERY)
-        if at != specs.frequency.EVERY and at not in points:
-            raise DesignFileError(f"{source}: specs[{k}].at: {at!r} is not a loop-breaking point of this controller; "
-                                  f"valid: {[specs.frequency.EVERY, *points]}")
+        valid = [specs.frequency.EVERY, *points]
+        if at not in valid:
+            raise DesignFileError(f"{source}: specs[{k}].at: "
+                                  f"{choice_error(at, valid, 'a loop-breaking point of this controller')}")
 
 
 def _published(table: _Table) -> PublishedValue:
@@ -509,6 +653,9 @@ def _published(table: _Table) -> PublishedValue:
 def parse_design(data: dict, source: str = "<design>", sha256: str = "") -> Design:
     """Build a :class:`Design` from a parsed TOML document; ``source`` names it in errors."""
     root = _Table(data, "", source)
+    misspelt = [key for key in data if key not in TOP_LEVEL and closest(key, TOP_LEVEL) is not None]
+    if misspelt:  # a misspelt section: say so before its absence ("[requirements] or [plant]") is blamed
+        root.done(TOP_LEVEL)
     header = root.table("design")
     name = header.text("name", maximum=MAX_NAME)
     if not name.replace("_", "").replace("-", "").isalnum():
@@ -552,13 +699,16 @@ def parse_design(data: dict, source: str = "<design>", sha256: str = "") -> Desi
     comparison = None if comparison_table is None else _comparison(comparison_table, servo, controller, positions[0])
     root.done()
     warnings = _physical_sanity(servo, tuple(positions), design_values["load_force"], source,
-                                "requirements" if sizing is not None else "plant")
+                                "requirements" if sizing is not None else "plant", root.bare)
     return Design(name=name, title=title, description=description, source=source, sha256=sha256, servo=servo,
                   sizing=sizing, controller=controller, specs=spec_list, positions=tuple(positions),
                   tuner=tuner, monte_carlo=monte_carlo, published=published, comparison=comparison,
                   warnings=warnings, **design_values)
 
 
+#: the sections of a design file
+TOP_LEVEL = ("design", "requirements", "plant", "controller", "specs", "scenarios", "tuner", "monte_carlo", "published",
+             "comparison")
 #: the [requirements] key of each servo parameter the sanity checks judge (a [plant] key is "plant." + the path)
 REQUIREMENT_KEYS = {"fluid.bulk_modulus": "requirements.bulk_modulus",
                     "supply_pressure": "requirements.supply_pressure",
@@ -568,19 +718,25 @@ REQUIREMENT_KEYS = {"fluid.bulk_modulus": "requirements.bulk_modulus",
 
 
 def _physical_sanity(servo, positions: tuple[float, ...], load_force: float, source: str,
-                     section: str) -> tuple[str, ...]:
-    """The warnings of :func:`workbench.plants.sanity.check_servo`; raises DesignFileError for the first refusal."""
+                     section: str, bare: dict | None = None) -> tuple[str, ...]:
+    """The warnings of :func:`workbench.plants.sanity.check_servo`; raises DesignFileError for the first refusal.
+    A finding about a key given as a bare number says that bare numbers are SI; a refused derived quantity (ωh, δh,
+    a position near an end stop) lists the section's bare numbers, its first suspects."""
+    bare = bare or {}
     lines = []
     for finding in check_servo(servo, positions, load_force):
+        derived = finding.position is not None
         if finding.subject == "position":
             key = f"scenarios.positions[{finding.position}]"
-        elif finding.position is not None:
+        elif derived:
             key = f"{section}: {finding.subject} at scenarios.positions[{finding.position}]"
         else:
             key = REQUIREMENT_KEYS[finding.subject] if section == "requirements" else f"plant.{finding.subject}"
+        written = key.split(":")[0]
+        hint = _bare_hint(bare, written) if written in bare else _suspects(bare, section) if finding.refused else ""
         if finding.refused:
-            raise DesignFileError(f"{source}: {key} {finding.message}")
-        lines.append(f"{key} {finding.message}")
+            raise DesignFileError(f"{source}: {key} {finding.message}{hint}")
+        lines.append(f"{key} {finding.message}{hint}")
     return tuple(lines)
 
 
@@ -629,6 +785,7 @@ def _case(table: _Table | None, keys: tuple[tuple[str, str], ...]):
 
 def _contender(table: _Table) -> ContenderSettings:
     kind = table.text("kind", CONTENDER_KEYS)
+    table.expect([*CONTENDER_KEYS[kind], *(field.name for field in dataclasses.fields(CONTENDER_CLASSES[kind]))])
     name = table.text("name", default=kind.replace("_", " "))
     values = {key: table.number(key, unit, None) for key, unit in CONTENDER_KEYS[kind].items()}
     if kind == "adaptive_backstepping_sliding_mode":

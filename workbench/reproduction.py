@@ -50,6 +50,62 @@ class Comparison:
                 "unit": self.unit, "rel_error": self.rel_error, "ok": self.ok, "note": note}
 
 
+#: what a row of a reproduction came to: it agrees, it differs with a note explaining why, or it failed (it differs
+#: with no explanation recorded, or the quantity was not computed at all)
+STATUSES = ("ok", "explained", "failed")
+
+
+def row_status(row: dict) -> str:
+    """``"ok"``, ``"explained"`` or ``"failed"`` for a :meth:`Comparison.row` (a failed row fails the reproduction).
+
+    Examples
+    --------
+    >>> [row_status(Comparison("x", 1.0, c, note=n).row()) for c, n in ((1.0, ""), (2.0, "a rounding"), (2.0, ""))]
+    ['ok', 'explained', 'failed']
+    >>> row_status(Comparison("y", 1.0, None).row())
+    'failed'
+    """
+    if row["ok"]:
+        return "ok"
+    note = row["note"] or ""
+    unexplained = not note or "no explanation recorded" in note or note.startswith("not computed: no sizing step")
+    return "failed" if unexplained else "explained"
+
+
+def tally(rows: list[dict]) -> dict:
+    """The rows of one reproduction counted by :func:`row_status`, and its status: ``"fail"`` if any row failed,
+    else ``"explained"`` if any differs (with its note), else ``"pass"``."""
+    counts = {status: 0 for status in STATUSES}
+    for row in rows:
+        counts[row_status(row)] += 1
+    status = "fail" if counts["failed"] else "explained" if counts["explained"] else "pass"
+    return {"rows": len(rows), **counts, "status": status}
+
+
+def docstring_paragraphs(text: str) -> list[str]:
+    r"""The paragraphs of a docstring, each on one line; a bulleted paragraph keeps one ``* item`` per line.
+
+    Examples
+    --------
+    >>> docstring_paragraphs("Title.\n\nSome\n  text.\n\n* one\n  more\n* two")
+    ['Title.', 'Some text.', '* one more\n* two']
+    """
+    paragraphs = []
+    for block in text.split("\n\n"):
+        items = []
+        for line in block.strip().splitlines():
+            line = line.strip()
+            if line[:2] in ("* ", "- ") or not items:
+                items.append(line)
+            else:
+                items[-1] += f" {line}"
+        bulleted = bool(items) and all(item[:2] in ("* ", "- ") for item in items)
+        text_ = "\n".join(items) if bulleted else " ".join(" ".join(items).split())
+        if text_:
+            paragraphs.append(text_)
+    return paragraphs
+
+
 def load_example(path: Path):
     """Import an example script (trusted project code) as a module, registered so its dataclasses work."""
     name = f"workbench_example_{Path(path).stem}"
@@ -71,7 +127,7 @@ def run_example(path: Path):
     from workbench.results import provenance
     path = Path(path)
     module = load_example(path)
-    paragraphs = [" ".join(block.split()) for block in (inspect.getdoc(module) or path.stem).split("\n\n")]
+    paragraphs = docstring_paragraphs(inspect.getdoc(module) or path.stem)
     figures = tuple(module.figures()) if hasattr(module, "figures") else ()
     return ExampleReport(
         name=path.stem, title=paragraphs[0], description=tuple(paragraphs[1:]), file=str(path),

@@ -42,6 +42,24 @@ def _parameters(obj) -> dict:
     return result
 
 
+#: units of the servo's own fields (its parts' units are the design loader's, :data:`workbench.design.UNITS`)
+SERVO_UNITS = {"supply_pressure": "Pa", "transducer_gain": "V/m", "amplifier_gain": "A/V"}
+
+
+def _parameter_units(obj, path: str = "") -> dict:
+    """``{"valve.rated_flow": "m^3/s", ...}``: the SI unit of every numeric parameter :func:`_parameters` lists."""
+    from workbench.design import UNITS
+    known = UNITS.get(type(obj), SERVO_UNITS if path == "" else {})
+    units = {}
+    for field in dataclasses.fields(obj):
+        value, key = getattr(obj, field.name), f"{path}.{field.name}" if path else field.name
+        if dataclasses.is_dataclass(value):
+            units.update(_parameter_units(value, key))
+        elif field.name in known:
+            units[key] = known[field.name]
+    return units
+
+
 def _margins(margins: LoopMargins) -> dict:
     return {"gain_margin_db": margins.gain.value_db, "gain_margin_frequency_rad_s": margins.gain.frequency,
             "gain_reduction_margin_db": margins.gain.reduction_db,
@@ -262,6 +280,7 @@ def build_results(design: Design, controller, verdicts: tuple[Verdict, ...], sce
         "design": {"name": design.name, "title": design.title, "file": design.source,
                    "description": design.description},
         "plant": {"kind": type(design.servo).__name__, "parameters": _parameters(design.servo),
+                  "units": _parameter_units(design.servo),
                   "operating_point": {"position": float(shown.point.state[0]),
                                       "load_force": float(shown.point.input[1])},
                   "characteristics": characteristics},

@@ -2,7 +2,12 @@
 
 Numbers without a unit are taken as SI. Frequencies in Hz are converted to rad/s with the 2π
 factor (pint treats the radian as dimensionless and would not). Margins in dB are plain numbers
-with an optional "dB" suffix. This module is used only where text enters the program.
+with an optional "dB" suffix: nothing else is read as dB (pint would read "6 deg" as the ratio
+0.105 and take its logarithm, -9.8 dB). Because pint treats angles as dimensionless, an angle
+must not stand for a ratio nor a ratio for an angle: "6 deg" for a damping ratio, "50 %" or
+"45 dB" for a phase margin are refused. A string that is only a number ("6") is the same as the
+bare number for a dimensionless or angle unit (pint would read "45" in degrees as 45 rad). This
+module is used only where text enters the program.
 
 Strings are screened before pint sees them (:func:`screen`), because pint evaluates its
 expressions with Python's exact integers: ``"9**9**9 Pa"`` would run for ever and
@@ -37,7 +42,10 @@ def registry() -> pint.UnitRegistry:
     return pint.UnitRegistry()
 
 
-_DECIBEL = re.compile(r"^\s*([-+0-9.eE]+)\s*dB\s*$")
+_DECIBEL = re.compile(r"^\s*([-+0-9.eE]+)\s*(?:dB|decibels?)\s*$")
+_NUMBER = re.compile(r"^\s*[-+]?(?:\d+\.?\d*|\.\d+)(?:[eE][-+]?\d+)?\s*$")
+#: a logarithmic level: pint cannot multiply it ("Ambiguous operation with offset unit") and it is never SI
+_LEVEL = re.compile(r"\bdB|decibel")
 _HERTZ = re.compile(r"\b[kMG]?Hz\b")
 
 #: longest unit string read (the longest in the shipped designs, "1.2e-11 m^5/(N*s)", has 17)
@@ -128,7 +136,8 @@ def to_si(value, unit: str) -> float:
     UnitError
         Wrong type, an unknown unit, the wrong dimension ("210 kg" for a pressure), a string
         :func:`screen` refuses, or a result that is not a finite float (``nan``, ``1e999``,
-        ``10^300 * 10^300 Pa``, an integer beyond 1.8e308).
+        ``10^300 * 10^300 Pa``, an integer beyond 1.8e308); for ``"dB"`` anything but a number
+        with an optional ``dB``; an angle for a ratio or a ratio (or a level in dB) for an angle.
 
     Examples
     --------
@@ -136,6 +145,12 @@ def to_si(value, unit: str) -> float:
     0.0015
     >>> round(to_si("50 Hz", "rad/s"), 3)
     314.159
+    >>> to_si("6 dB", "dB"), to_si("6", "dB"), to_si("45", "deg")
+    (6.0, 6.0, 45.0)
+    >>> to_si("6 deg", "dB")
+    Traceback (most recent call last):
+    ...
+    workbench.units.UnitError: '6 deg' is not a level in dB: give the number of dB, as 6 or "6 dB" (an angle or a ratio is not read as dB)
     """
     if isinstance(value, bool) or not isinstance(value, (int, float, str)):
         raise UnitError(f"expected a number or a string with a unit, got {type(value).__name__} {shown(value)}", unit)
@@ -144,25 +159,73 @@ def to_si(value, unit: str) -> float:
         return _finite(value, value, unit)
     screen(value, unit)
     if unit == "dB":
-        match = _DECIBEL.match(value)
-        if match:
-            return _finite(value, _float(value, match.group(1), unit), unit)
+        return _finite(value, _decibels(value), unit)
+    if _LEVEL.search(value):
+        raise UnitError(f"{shown(value)} is a level in dB, not {f'a value in {unit}' if unit else 'a dimensionless ratio'}",
+                        unit)
     try:
         quantity = registry().Quantity(value)
     except Exception as error:  # pint's parser raises many types (tokenize, syntax, undefined unit, ...)
         raise UnitError(f"cannot read {value!r} as a quantity ({error})", unit) from error
+    if _dimensionless(unit):
+        return _finite(value, _ratio_or_angle(value, quantity, unit), unit)
     try:
         if unit == "rad/s" and _HERTZ.search(value):
             result = quantity.to("Hz").magnitude * 2 * math.pi
         else:
-            result = quantity.to(unit or "dimensionless").magnitude
+            result = quantity.to(unit).magnitude
     except pint.errors.DimensionalityError as error:
-        raise UnitError(f"{value!r} is not in {unit or 'a dimensionless unit'} ({error})", unit) from error
+        if quantity._units:
+            raise UnitError(f"{value!r} is not in {unit} ({error})", unit) from error
+        raise UnitError(f"{value!r} has no unit: write one (\"{value.strip()} {unit}\") or give a bare number, "
+                        "which is SI", unit) from error
     except OverflowError as error:
         raise UnitError(f"{value!r} overflows a float (beyond 1.8e308)", unit) from error
     except (pint.errors.PintError, ValueError, TypeError, ArithmeticError) as error:
         raise UnitError(f"cannot convert {value!r} to {unit} ({error})", unit) from error
     return _finite(value, result, unit)
+
+
+def _decibels(value: str) -> float:
+    """A level written in dB: ``"6 dB"``, ``"6"`` (the number of dB); anything else is refused, never converted."""
+    match = _DECIBEL.match(value)
+    if match:
+        return _float(value, match.group(1), "dB")
+    if _NUMBER.match(value):
+        return _float(value, value.strip(), "dB")
+    raise UnitError(f"{shown(value)} is not a level in dB: give the number of dB, as 6 or \"6 dB\" (an angle or a "
+                    "ratio is not read as dB)", "dB")
+
+
+@functools.cache
+def _dimensionless(unit: str) -> bool:
+    """``unit`` is a plain ratio or an angle (pint gives both no dimension)."""
+    return unit == "" or registry().Unit(unit).dimensionless
+
+
+def _radians(units) -> float:
+    """The power of the radian in ``units`` (1 for an angle, 0 for a ratio)."""
+    return dict(registry().get_root_units(units)[1]._units).get("radian", 0)
+
+
+def _ratio_or_angle(value: str, quantity, unit: str) -> float:
+    """A quantity for a dimensionless or angle ``unit``: a bare number in the string is in ``unit`` (as a TOML number
+    would be); otherwise an angle only for an angle, a ratio (``"%"``) only for a ratio."""
+    if not quantity._units:  # "6", "2*3": no unit at all
+        return quantity.magnitude
+    expected, given = _radians(unit or "dimensionless"), _radians(quantity.units)
+    if given != expected:
+        if expected:
+            raise UnitError(f"{shown(value)} is not an angle: give degrees (\"45 deg\"), radians (\"0.79 rad\") or a "
+                            f"plain number of {unit}", unit)
+        raise UnitError(f"{shown(value)} is an angle, not a dimensionless ratio: give a plain number (\"0.5\") or a "
+                        "percentage (\"50 %\")", unit)
+    try:
+        return quantity.to(unit or "dimensionless").magnitude
+    except OverflowError as error:
+        raise UnitError(f"{value!r} overflows a float (beyond 1.8e308)", unit) from error
+    except (pint.errors.PintError, ValueError, TypeError, ArithmeticError) as error:
+        raise UnitError(f"cannot convert {value!r} to {unit or 'a ratio'} ({error})", unit) from error
 
 
 def _float(written, number, unit: str) -> float:

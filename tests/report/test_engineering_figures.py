@@ -118,3 +118,15 @@ def test_results_straight_from_a_run_render_as_loaded_ones():
     results = run_design(_design("rydberg_appendix1"), tune=False, advice=False)
     loaded = json.loads(json.dumps(finite_json(results)))
     assert render_html(results) == render_html(loaded)
+
+
+def test_quantities_are_shown_as_engineers_read_them(appendix1):
+    """Beside SI the page shows bar, L/min, cm², mm, mA, Hz and kN/mm, converted from the results' SI values;
+    results.json stays SI."""
+    page = render_html(appendix1)
+    for shown in ("90 L/min", "70 bar", "210 bar", "20 cm²", "1000 mm", "50 mA"):
+        assert f'<td class="number display">{shown}</td>' in page, shown
+    stiffness = next(s["value"] for s in appendix1["specs"] if s["kind"] == "static_stiffness")
+    assert f'{stiffness * 1e-6:.4g} kN/mm vs 5 kN/mm</td>' in page
+    assert appendix1["plant"]["parameters"]["valve"]["rated_flow"] == pytest.approx(0.0015, rel=1e-3)
+    assert appendix1["plant"]["units"]["valve.rated_flow"] == "m^3/s"

@@ -3,7 +3,9 @@
 Example scripts in ``designs/examples/`` define ``comparisons()`` (the rows) and ``figures()``
 (``(caption, Figure)`` pairs computed from the models); :func:`workbench.reproduction.run_example`
 collects them into an :class:`ExampleReport`, which is written as ``index.html`` (self-contained:
-inline CSS, inline SVG) and ``results.json`` next to it.
+inline CSS, inline SVG) and ``results.json`` next to it, the pair replaced as one unit
+(:func:`workbench.report.folder.replace_folder`). :func:`write_reproductions_index` writes the
+``index.html`` of a ``workbench reproduce`` folder, linking every page with its status.
 """
 
 from __future__ import annotations
@@ -18,6 +20,7 @@ from matplotlib.figure import Figure
 
 from workbench.files import write_atomic
 from workbench.report.figures import figure_svg
+from workbench.report.folder import replace_folder
 from workbench.report.render import render_page
 from workbench.serialization import finite_json
 
@@ -66,8 +69,32 @@ def render_example_html(report: ExampleReport) -> str:
 
 
 def write_example_report(report: ExampleReport, directory: str | os.PathLike) -> Path:
-    """Render, then write ``results.json`` and ``index.html`` into ``directory`` atomically; returns the page's path."""
-    page = render_example_html(report)
-    directory = Path(directory)
-    write_atomic(directory / "results.json", json.dumps(report.to_json(), indent=1, ensure_ascii=False))
-    return write_atomic(directory / "index.html", page)
+    """Render, then replace ``results.json`` and ``index.html`` in ``directory`` as one unit (a kill or Ctrl-C at any
+    moment leaves the old pair or the new pair); returns the page's path."""
+    files = {"index.html": render_example_html(report),
+             "results.json": json.dumps(report.to_json(), indent=1, ensure_ascii=False)}
+    return replace_folder(directory, files) / "index.html"
+
+
+#: the counts of an entry of the reproductions index (:func:`workbench.reproduction.tally`)
+INDEX_COUNTS = ("rows", "ok", "explained", "failed")
+
+
+def render_reproductions_index(entries: list[dict]) -> str:
+    """The index page of a reproductions folder.
+
+    Parameters
+    ----------
+    entries : list of dict
+        One per reproduction, in page order: ``name``, ``title``, ``file``, ``href`` (its page, relative to the
+        index) and :func:`workbench.reproduction.tally`'s ``rows``, ``ok``, ``explained``, ``failed`` and
+        ``status`` (``"pass"``, ``"explained"`` or ``"fail"``).
+    """
+    from workbench.results import provenance
+    totals = {key: sum(entry[key] for entry in entries) for key in INDEX_COUNTS}
+    return render_page("reproductions.html.j2", entries=entries, totals=totals, provenance=provenance(""))
+
+
+def write_reproductions_index(entries: list[dict], directory: str | os.PathLike) -> Path:
+    """Write :func:`render_reproductions_index` as ``directory/index.html`` atomically; returns its path."""
+    return write_atomic(Path(directory) / "index.html", render_reproductions_index(entries))

@@ -58,3 +58,34 @@ def format_unit(unit: str) -> str:
     ('m⁵/(N·s)', 'm⁻¹')
     """
     return re.sub(r"\^(-?\d+)", lambda power: power[1].translate(SUPERSCRIPTS), unit.replace("*", "·"))
+
+
+#: SI unit → (the unit engineers read it in, factor from SI)
+DISPLAY_UNITS = {
+    "Pa": ("bar", 1e-5), "m^3/s": ("L/min", 6e4), "m": ("mm", 1e3), "m^2": ("cm²", 1e4), "m^3": ("cm³", 1e6),
+    "N": ("kN", 1e-3), "rad/s": ("Hz", 1 / (2 * math.pi)), "N/m": ("kN/mm", 1e-6), "m/s": ("mm/s", 1e3),
+    "A": ("mA", 1e3), "m^3/rad": ("cm³/rev", 2e6 * math.pi), "m^5/(N*s)": ("L/(min·bar)", 6e9),
+    "m^3/(s*A)": ("L/(min·mA)", 60.0), "N*s/m": ("kN·s/m", 1e-3),
+}
+
+
+def format_display(value, unit: str) -> str:
+    """``value`` (SI, in ``unit``) in the unit engineers read, or ``""`` where there is none or it is not a number.
+
+    Examples
+    --------
+    >>> format_display(7e6, "Pa"), format_display(0.0015, "m^3/s"), format_display(0.5, "kg")
+    ('70 bar', '90 L/min', '')
+    >>> format_display([-0.05, 0.05], "A"), format_display("inf", "N/m")
+    ('-50, 50 mA', '∞ kN/mm')
+    """
+    if unit not in DISPLAY_UNITS or isinstance(value, bool):
+        return ""
+    name, factor = DISPLAY_UNITS[unit]
+    try:
+        magnitudes = [float(v) * factor for v in (value if isinstance(value, (list, tuple)) else [value])]
+    except (TypeError, ValueError):
+        return ""
+    if not magnitudes:
+        return ""
+    return f"{format_value(magnitudes if len(magnitudes) > 1 else magnitudes[0])} {name}"

@@ -20,7 +20,10 @@ from workbench.errors import ResultsError
 from workbench.files import write_atomic
 from workbench.report.figures import comparison_figures, figure_svg, report_figures
 from workbench.report.folder import replace_folder
-from workbench.report.formatting import format_percent, format_unit, format_value
+from workbench.report.formatting import format_display, format_percent, format_unit, format_value
+from workbench.report.rest import block as rest_block
+from workbench.report.rest import inline as rest_inline
+from workbench.report.rest import plain as rest_plain
 
 SCHEMA = "workbench.results/1"
 REQUIRED_KEYS = ("design", "plant", "sizing", "controller", "loop", "specs", "passed", "tuning", "scenarios",
@@ -28,7 +31,7 @@ REQUIRED_KEYS = ("design", "plant", "sizing", "controller", "loop", "specs", "pa
 
 #: section id -> heading, in page order
 SECTIONS = {
-    "requirements": "Requirements", "plant": "Plant", "sizing": "Sizing derivation", "controller": "Controller",
+    "requirements": "Requirements", "advice": "Ways forward", "plant": "Plant", "sizing": "Sizing derivation", "controller": "Controller",
     "loop": "Loop measures", "figures": "Figures", "scenarios": "Scenarios", "monte_carlo": "Monte Carlo",
     "comparison": "Controllers compared on the nonlinear plant", "reproduction": "Published vs computed", "log": "Tuning and solver log", "provenance": "Provenance",
 }
@@ -86,7 +89,7 @@ def _check(results: Mapping) -> None:
 def _sections(results: Mapping, figures: list) -> dict[str, str]:
     shown = {"sizing": results["sizing"] is not None, "figures": bool(figures), "scenarios": bool(results["scenarios"]),
              "monte_carlo": results["monte_carlo"] is not None, "reproduction": bool(results["reproduction"]),
-             "comparison": bool(results.get("comparison")),
+             "comparison": bool(results.get("comparison")), "advice": bool((results.get("advice") or {}).get("remedies")),
              "log": results["tuning"] is not None or bool(results["log"])}
     return {key: title for key, title in SECTIONS.items() if shown.get(key, True)}
 
@@ -104,7 +107,9 @@ def render_page(template_name: str, **context) -> str:
 def _environment() -> jinja2.Environment:
     environment = jinja2.Environment(autoescape=True, undefined=jinja2.StrictUndefined, trim_blocks=True,
                                      lstrip_blocks=True)
-    environment.filters.update(num=format_value, percent=format_percent, unit=format_unit, flatten=flatten)
+    environment.filters.update(num=format_value, percent=format_percent, unit=format_unit, flatten=flatten,
+                               display=format_display,
+                               rest=rest_inline, rest_plain=rest_plain, rest_block=rest_block)
     return environment
 
 
