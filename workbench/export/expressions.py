@@ -37,7 +37,35 @@ def full_number_text(value: float) -> str:
     return f"{float(value):.16e}"
 
 
-class Expression:
+class Arithmetic:
+    """The four operators of generated code, on either side: each builds an :class:`Expression` (:func:`binary`)."""
+
+    def __add__(self, other):
+        return binary("+", self, other)
+
+    def __radd__(self, other):
+        return binary("+", other, self)
+
+    def __sub__(self, other):
+        return binary("-", self, other)
+
+    def __rsub__(self, other):
+        return binary("-", other, self)
+
+    def __mul__(self, other):
+        return binary("*", self, other)
+
+    def __rmul__(self, other):
+        return binary("*", other, self)
+
+    def __truediv__(self, other):
+        return binary("/", self, other)
+
+    def __rtruediv__(self, other):
+        return binary("/", other, self)
+
+
+class Expression(Arithmetic):
     """An arithmetic expression of generated code.
 
     Attributes
@@ -61,30 +89,6 @@ class Expression:
     def is_literal(self, number: float | None = None) -> bool:
         return self.value is not None and (number is None or self.value == number)
 
-    def __add__(self, other):
-        return binary("+", self, other)
-
-    def __radd__(self, other):
-        return binary("+", other, self)
-
-    def __sub__(self, other):
-        return binary("-", self, other)
-
-    def __rsub__(self, other):
-        return binary("-", other, self)
-
-    def __mul__(self, other):
-        return binary("*", self, other)
-
-    def __rmul__(self, other):
-        return binary("*", other, self)
-
-    def __truediv__(self, other):
-        return binary("/", self, other)
-
-    def __rtruediv__(self, other):
-        return binary("/", other, self)
-
     def __neg__(self):
         if self.is_literal():
             return literal(-self.value)
@@ -94,7 +98,7 @@ class Expression:
         return self
 
 
-class Named(float):
+class Named(Arithmetic, float):
     """A number that stands for the constant ``symbol`` of generated code: compares as a float, computes as text."""
 
     def __new__(cls, value: float, symbol: str):
@@ -105,30 +109,6 @@ class Named(float):
     @property
     def expression(self) -> Expression:
         return symbol(self.symbol)
-
-    def __add__(self, other):
-        return binary("+", self, other)
-
-    def __radd__(self, other):
-        return binary("+", other, self)
-
-    def __sub__(self, other):
-        return binary("-", self, other)
-
-    def __rsub__(self, other):
-        return binary("-", other, self)
-
-    def __mul__(self, other):
-        return binary("*", self, other)
-
-    def __rmul__(self, other):
-        return binary("*", other, self)
-
-    def __truediv__(self, other):
-        return binary("/", self, other)
-
-    def __rtruediv__(self, other):
-        return binary("/", other, self)
 
     def __neg__(self):
         return -self.expression
