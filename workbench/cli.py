@@ -218,8 +218,8 @@ def did_you_mean(word, choices) -> str:
 
 
 def _number(value) -> str:
-    """4 significant digits; the JSON strings "inf"/"nan" as they are."""
-    return value if isinstance(value, str) else f"{value:.4g}"
+    """4 significant digits; the JSON strings "inf"/"nan" as they are, "—" for a measure not defined (None)."""
+    return "—" if value is None else value if isinstance(value, str) else f"{value:.4g}"
 
 
 def _results_summary(results: dict) -> str:

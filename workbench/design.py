@@ -19,10 +19,14 @@ import tomllib
 from dataclasses import dataclass
 from pathlib import Path
 
+import control
+import numpy as np
+
 from workbench import controllers, plants, specs
 from workbench.analysis.closed_loop import loop_points
 from workbench.errors import DesignFileError, ParameterError, WorkbenchError, shown
 from workbench.plants import sanity
+from workbench.plants.lti import lti_plant
 from workbench.plants.sanity import check_servo
 from workbench.sizing import (
     PositionServoRequirements,
@@ -231,9 +235,14 @@ class Design:
     published: tuple[PublishedValue, ...] = ()
     comparison: ComparisonSettings | None = None
     warnings: tuple[str, ...] = ()
+    lti: object = None
+    """The plant as an LTI system (``[plant] kind = "lti"``: current → position), with ``servo`` None."""
 
     def scenarios(self) -> tuple[Scenario, ...]:
-        """One scenario per operating position (raises DesignFileError for an impossible operating point)."""
+        """One scenario per operating position (raises DesignFileError for an impossible operating point); an LTI
+        plant's one scenario."""
+        if self.lti is not None:
+            return (Scenario(name="LTI plant", plant=self.lti, step=self.step, duration=self.duration),)
         result = []
         for k, position in enumerate(self.positions):
             try:
@@ -669,7 +678,10 @@ def parse_design(data: dict, source: str = "<design>", sha256: str = "") -> Desi
     if root.has("requirements"):
         servo, sizing = _sized_plant(root.table("requirements"))
     else:
-        servo = _plant(root.table("plant"))
+        plant_table = root.table("plant")
+        if plant_table.text("kind", PLANT_KINDS, "valve_controlled") == "lti":
+            return _lti_design(root, plant_table, name, title, description, source, sha256)
+        servo = _plant(plant_table)
     controller = _controller(root.table("controller"))
     spec_list = tuple(_spec(t) for t in root.tables("specs", MAX_SPECS))
     _check_loop_points(spec_list, controller, source)
@@ -704,6 +716,118 @@ def parse_design(data: dict, source: str = "<design>", sha256: str = "") -> Desi
                   sizing=sizing, controller=controller, specs=spec_list, positions=tuple(positions),
                   tuner=tuner, monte_carlo=monte_carlo, published=published, comparison=comparison,
                   warnings=warnings, **design_values)
+
+
+#: ``[plant] kind``: a valve-controlled cylinder (the default) or any LTI system
+PLANT_KINDS = ("valve_controlled", "lti")
+#: the highest order of an LTI plant a design file may give
+MAX_LTI_ORDER = 40
+#: sections a design with an LTI plant may not have: they vary, size or simulate a hydraulic servo
+SERVO_ONLY = ("monte_carlo", "comparison")
+
+
+def _lti_design(root: _Table, plant_table: _Table, name: str, title: str, description: str, source: str,
+                sha256: str) -> Design:
+    """The rest of a design file whose ``[plant]`` is an LTI system: controller, specs, the step and its duration
+    (no positions, load force, Monte Carlo or comparison: those are a hydraulic servo's)."""
+    lti = _lti(plant_table)
+    controller = _controller(root.table("controller"))
+    measured = [signal for signal in controller.signals if signal != "reference" and signal not in lti.output_labels]
+    if measured:
+        raise root.error("controller", f"reads {measured}, which the LTI plant does not output (it outputs "
+                                       f"{lti.output_labels}): an LTI plant's controller measures position only")
+    spec_list = tuple(_spec(t) for t in root.tables("specs", MAX_SPECS))
+    _check_loop_points(spec_list, controller, source)
+    scenario = root.table("scenarios", {})
+    for key in ("positions", "load_force"):
+        if scenario.has(key):
+            raise scenario.error(key, "an LTI plant has no operating positions or load force; give step and duration")
+    design_values = {"step": scenario.number("step", "", 1.0), "duration": scenario.number("duration", "s", 10.0)}
+    for key, value in design_values.items():
+        if not 0 < value < math.inf or (key == "duration" and value > MAX_DURATION):
+            raise scenario.error(key, f"must be > 0{f' and at most {MAX_DURATION:g} s' if key == 'duration' else ''}, "
+                                      f"got {value:g}")
+    scenario.done()
+    for section in SERVO_ONLY:
+        if root.has(section):
+            raise DesignFileError(f"{source}: [{section}] varies or simulates a hydraulic servo; an LTI plant "
+                                  "has none")
+    tuner = _tuner(root.table("tuner", {}))
+    _check_work(source, tuner, None, 1)
+    published = tuple(_published(t) for t in root.tables("published", MAX_PUBLISHED))
+    root.done()
+    return Design(name=name, title=title, description=description, source=source, sha256=sha256, servo=None,
+                  sizing=None, controller=controller, specs=spec_list, positions=(0.0,), tuner=tuner,
+                  published=published, lti=lti, **design_values)
+
+
+def _coefficients(table: _Table, key: str, complex_ok: bool = False) -> list:
+    """An array of finite numbers (or, with ``complex_ok``, ``[re, im]`` pairs) of at most MAX_LTI_ORDER + 1 entries."""
+    values = table.raw(key)
+    if not isinstance(values, list) or not values or len(values) > MAX_LTI_ORDER + 1:
+        raise table.error(key, f"must be a list of 1 to {MAX_LTI_ORDER + 1} numbers, got {shown(values)}")
+    result = []
+    for k, value in enumerate(values):
+        pair = complex_ok and isinstance(value, list) and len(value) == 2
+        parts = value if pair else [value]
+        if not all(isinstance(v, (int, float)) and not isinstance(v, bool) and math.isfinite(v) for v in parts):
+            expected = "a finite number or a [re, im] pair" if complex_ok else "a finite number"
+            raise table.error(f"{key}[{k}]", f"must be {expected}, got {shown(value)}")
+        result.append(complex(parts[0], parts[1]) if pair else float(value))
+    return result
+
+
+def _lti(table: _Table):
+    """``[plant] kind = "lti"``: ``numerator`` and ``denominator`` (highest power first), or ``zeros``, ``poles`` and
+    ``gain``, or the matrices ``A``, ``B``, ``C``, ``D``; continuous, SISO, input current and output position."""
+    forms = {"transfer function": ("numerator", "denominator"), "zeros and poles": ("zeros", "poles", "gain"),
+             "state space": ("A", "B", "C", "D")}
+    given = [form for form, keys in forms.items() if any(table.has(key) for key in keys)]
+    if len(given) != 1:
+        raise table.error("kind", 'an LTI plant needs exactly one of: numerator and denominator; zeros, poles and gain; '
+                                  f"A, B, C and D (got {' and '.join(given) or 'none'})")
+    try:
+        if given == ["transfer function"]:
+            numerator, denominator = _coefficients(table, "numerator"), _coefficients(table, "denominator")
+            if denominator[0] == 0 or len(numerator) > len(denominator):
+                raise table.error("denominator", "must have a non-zero leading coefficient and at least as many "
+                                                 "coefficients as the numerator (a proper transfer function)")
+            system = control.tf(numerator, denominator)
+        elif given == ["zeros and poles"]:
+            zeros = _coefficients(table, "zeros", True) if table.raw("zeros") != [] else []
+            poles = _coefficients(table, "poles", True)
+            gain = table.number("gain", "")
+            if len(zeros) > len(poles):
+                raise table.error("zeros", f"{len(zeros)} zeros for {len(poles)} poles: not a proper system")
+            for key, roots in (("zeros", zeros), ("poles", poles)):
+                if not np.allclose(np.sort_complex(np.conj(roots)), np.sort_complex(np.asarray(roots, complex))):
+                    raise table.error(key, "complex values must come in conjugate pairs (a real system)")
+            system = control.zpk(zeros, poles, gain)
+        else:
+            matrices = [np.atleast_2d(np.asarray(_matrix(table, key), dtype=float)) for key in ("A", "B", "C", "D")]
+            system = control.ss(*matrices)
+    except ValueError as error:
+        raise table.error("kind", f"not an LTI system: {error}") from error
+    table.done()
+    try:
+        plant = lti_plant(system)
+    except WorkbenchError as error:
+        raise table.error("kind", str(error)) from error
+    if plant.nstates > MAX_LTI_ORDER:
+        raise table.error("kind", f"order {plant.nstates}; at most {MAX_LTI_ORDER}")
+    return plant
+
+
+def _matrix(table: _Table, key: str) -> list:
+    """A matrix as rows of finite numbers (at most MAX_LTI_ORDER square)."""
+    rows = table.raw(key)
+    if not isinstance(rows, list) or not rows or len(rows) > MAX_LTI_ORDER or not all(
+            isinstance(row, list) and row and len(row) <= MAX_LTI_ORDER and len(row) == len(rows[0])
+            and all(isinstance(v, (int, float)) and not isinstance(v, bool) and math.isfinite(v) for v in row)
+            for row in rows):
+        raise table.error(key, f"must be a matrix: a list of equally long rows of finite numbers, at most "
+                               f"{MAX_LTI_ORDER} × {MAX_LTI_ORDER}, got {shown(rows)}")
+    return rows
 
 
 #: the sections of a design file

@@ -60,6 +60,23 @@ def _parameter_units(obj, path: str = "") -> dict:
     return units
 
 
+def _trimmed(coefficients) -> list[float]:
+    """Polynomial coefficients without the round-off leading terms of a state-space → transfer-function conversion
+    (below 1e-12 of the largest)."""
+    values = np.asarray(coefficients, dtype=float)
+    values = np.where(np.abs(values) < 1e-12 * np.abs(values).max(initial=0.0), 0.0, values)
+    return np.trim_zeros(values, "f").tolist() or [0.0]
+
+
+def _lti_parameters(plant: control.StateSpace) -> dict:
+    """An LTI plant as its transfer function current → position (highest power first) and its poles."""
+    transfer = control.ss2tf(plant[plant.output_labels.index("position"), plant.input_labels.index("current")])
+    poles = plant.poles()
+    return {"kind": "lti", "order": int(plant.nstates), "numerator": _trimmed(transfer.num[0][0]),
+            "denominator": _trimmed(transfer.den[0][0]),
+            "poles": [float(p.real) if p.imag == 0 else [float(p.real), float(p.imag)] for p in poles]}
+
+
 def _margins(margins: LoopMargins) -> dict:
     return {"gain_margin_db": margins.gain.value_db, "gain_margin_frequency_rad_s": margins.gain.frequency,
             "gain_reduction_margin_db": margins.gain.reduction_db,
@@ -73,16 +90,25 @@ def loop_summary(analysis: LoopAnalysis) -> dict:
     margins = {point: analysis.margins(point) for point in analysis.loop_points}
     gain_at = min(margins, key=lambda point: margins[point].gain.worst_db)
     phase_at = min(margins, key=lambda point: margins[point].phase.value_deg)
-    low_stiffness, _ = analysis.minimum_stiffness(LOWEST_FREQUENCY, LOWEST_FREQUENCY)
+    loaded = _has_load(analysis)  # a plant without a load input (an LTI model) has no stiffness: not defined
+    low_stiffness = analysis.minimum_stiffness(LOWEST_FREQUENCY, LOWEST_FREQUENCY)[0] if loaded else None
     return {"K_v": analysis.K_v, "gain_margin_db": margins[gain_at].gain.worst_db,
             "gain_margin_frequency_rad_s": _worst_gain_frequency(margins[gain_at]), "gain_margin_at": gain_at,
             "phase_margin_deg": margins[phase_at].phase.value_deg,
             "phase_margin_frequency_rad_s": margins[phase_at].phase.frequency, "phase_margin_at": phase_at,
             "margins": {point: _margins(value) for point, value in margins.items()},
             "bandwidth_rad_s": analysis.bandwidth, "feedback_bandwidth_rad_s": analysis.feedback_bandwidth,
-            "static_stiffness_N_per_m": analysis.static_stiffness,
+            "static_stiffness_N_per_m": analysis.static_stiffness if loaded else None,
             "low_frequency_stiffness_N_per_m": low_stiffness, "low_frequency_rad_s": LOWEST_FREQUENCY,
             "stable": analysis.stable}
+
+
+def _has_load(analysis: LoopAnalysis) -> bool:
+    """The plant's load force acts on it (its stiffness is defined): a plant given without one (an LTI model) is
+    connected with a zero ``load_force`` column."""
+    plant = analysis.loop.plant
+    column = plant.input_labels.index("load_force")
+    return bool(np.any(np.asarray(plant.B)[:, column]) or np.any(np.asarray(plant.D)[:, column]))
 
 
 def _worst_gain_frequency(margins: LoopMargins) -> float:
@@ -130,7 +156,7 @@ def _bode(analysis: LoopAnalysis, point: str = "valve_input") -> dict:
 def _step_signals(nonlinear: TimeResponse, servo) -> dict:
     """The valve current and both chamber pressures of the nonlinear step, with the rated current and the supply
     pressure they are limited by (empty without a nonlinear servo)."""
-    if servo is None or "pressure_a" not in nonlinear.output_names:
+    if servo is None or nonlinear is None or "pressure_a" not in nonlinear.output_names:
         return {"current_A": [], "pressure_a_Pa": [], "pressure_b_Pa": [], "rated_current_A": None,
                 "supply_pressure_Pa": None}
     return {"current_A": nonlinear.output("current"), "pressure_a_Pa": nonlinear.output("pressure_a"),
@@ -151,9 +177,11 @@ def series(design: Design, scenarios: tuple[Scenario, ...], analyses: list[LoopA
             **{key: margins[key] for key in ("phase_margin_deg", "phase_margin_frequency_rad_s")},
             "gain_margin_db": analysis.margins(point).gain.worst_db,
             "gain_margin_frequency_rad_s": _worst_gain_frequency(analysis.margins(point))}
-    start = float(nominal.point.state[0])
+    start = 0.0 if nominal.point is None else float(nominal.point.state[0])
     channel = analysis.loop.channel("position", "reference")
-    times = nonlinear.time
+    # an LTI plant has no nonlinear model: its step is the linear one alone
+    times = np.linspace(0.0, design.duration, 1001) if nonlinear is None else nonlinear.time
+    reference = np.full(times.size, design.step) if nonlinear is None else nonlinear.reference - start
     linear = control.forced_response(channel, T=times, U=np.full(times.size, design.step)).outputs
     overshoot = next((s.limit for s in design.specs if s.kind == "overshoot"), None)
     stiffness_limit = next((s.limit for s in design.specs if s.kind == "static_stiffness"), None)
@@ -164,13 +192,15 @@ def series(design: Design, scenarios: tuple[Scenario, ...], analyses: list[LoopA
     return {
         "bode": bode,
         "nyquist": {"real": response.real, "imag": response.imag},
-        "step": {"time_s": times, "reference_m": nonlinear.reference - start, "linear_m": linear,
-                 "nonlinear_m": nonlinear.output("position") - start, "overshoot_limit": overshoot,
+        "step": {"time_s": times, "reference_m": reference, "linear_m": linear,
+                 "nonlinear_m": [] if nonlinear is None else nonlinear.output("position") - start,
+                 "output_unit": "m" if nominal.servo is not None else "",
+                 "overshoot_limit": overshoot,
                  "settling_band": 0.02, **_step_signals(nonlinear, nominal.servo)},
         "sensitivity": _sensitivity(analysis),
         "pole_zero": _pole_zero(analysis),
         "stiffness": {"omega_rad_s": stiffness_omega, "stiffness_N_per_m": analysis.dynamic_stiffness(stiffness_omega),
-                      "requirement_N_per_m": stiffness_limit},
+                      "requirement_N_per_m": stiffness_limit} if _has_load(analysis) else {"omega_rad_s": []},
         "scenario_bode": scenario_bode,
     }
 
@@ -271,7 +301,9 @@ def build_results(design: Design, controller, verdicts: tuple[Verdict, ...], sce
     closest to failing); ``passed`` is the worst over every scenario, loop point and Monte Carlo draw.
     """
     shown = scenarios[worst]
-    characteristics = dataclasses.asdict(design.servo.characteristics(shown.point))
+    servo = design.servo
+    characteristics = {} if servo is None else dataclasses.asdict(servo.characteristics(shown.point))
+    position, load = (0.0, 0.0) if shown.point is None else (float(shown.point.state[0]), float(shown.point.input[1]))
     parameters = [_parameter(p) for p in controller.parameters]
     monte_carlo_results = monte_carlo_block(monte_carlo, robust, study_error)
     specs_met = all(v.passed for v in verdicts if v.hard)
@@ -279,10 +311,10 @@ def build_results(design: Design, controller, verdicts: tuple[Verdict, ...], sce
         "schema": SCHEMA,
         "design": {"name": design.name, "title": design.title, "file": design.source,
                    "description": design.description},
-        "plant": {"kind": type(design.servo).__name__, "parameters": _parameters(design.servo),
-                  "units": _parameter_units(design.servo),
-                  "operating_point": {"position": float(shown.point.state[0]),
-                                      "load_force": float(shown.point.input[1])},
+        "plant": {"kind": "lti" if servo is None else type(servo).__name__,
+                  "parameters": _lti_parameters(shown.plant) if servo is None else _parameters(servo),
+                  "units": {} if servo is None else _parameter_units(servo),
+                  "operating_point": {"position": position, "load_force": load},
                   "characteristics": characteristics},
         "sizing": None if design.sizing is None else [dataclasses.asdict(step) for step in design.sizing.steps],
         "controller": {"kind": type(controller).__name__,
@@ -301,7 +333,8 @@ def build_results(design: Design, controller, verdicts: tuple[Verdict, ...], sce
             "active_constraints": list(tuning.active_constraints), "conflicting": list(tuning.conflicting),
             "retries": tuning.retries,
             "at_bounds": [f"{p['name']} ({p['at_bound']})" for p in parameters if p["at_bound"]]},
-        "scenarios": [{"name": s.name, "position": float(s.point.state[0]), "load_force": float(s.point.input[1]),
+        "scenarios": [{"name": s.name, "position": 0.0 if s.point is None else float(s.point.state[0]),
+                       "load_force": 0.0 if s.point is None else float(s.point.input[1]),
                        "worst": k == worst, "loop": loop_summary(a)} for k, (s, a) in enumerate(zip(scenarios, analyses))],
         "monte_carlo": monte_carlo_results,
         "series": series(design, scenarios, analyses, step, worst),

@@ -172,7 +172,7 @@ def run_design(design: Design, tune: bool, progress: Callable[[str], None] = lam
                    f"{o.peak_current:.3g} A" for o in comparison.outcomes)
     failed = [f"{v.kind} @ {v.scenario}" for v in verdicts if v.hard and not v.passed]
     remedies = None
-    if advice and failed and isinstance(controller, ServoController):
+    if advice and failed and isinstance(controller, ServoController) and design.servo is not None:
         from workbench.advice import advise
         remedies = advise(design, controller, progress)
         log.extend(f"advice: {r.change}: {'would pass' if r.passed else 'would still fail'} ({r.message})"

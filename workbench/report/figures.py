@@ -219,13 +219,15 @@ def step_figure(step: Mapping) -> Figure:
     figure.subplots_adjust(top=1 - 0.45 / figure.get_figheight())
     axes_list = np.atleast_1d(figure.subplots(3 if signals else 1, 1, sharex=True))
     axes = axes_list[0]
-    time, reference = _array(step["time_s"]), 1e3 * _array(step["reference_m"])
+    # a servo's position in mm; an LTI plant's output in its own unit (the "_m" keys then hold that unit)
+    scale, label = (1e3, "position x_p [mm]") if step.get("output_unit", "m") == "m" else (1.0, "output y [–]")
+    time, reference = _array(step["time_s"]), scale * _array(step["reference_m"])
     axes.plot(time, reference, color="grey", lw=1.0, ls="--", label="reference")
     # the nonlinear step below, the linear one dashed on top: both stay visible where they agree
-    for key, label, style in (("nonlinear_m", "nonlinear", {"color": "black", "lw": 1.6}),
+    for key, name, style in (("nonlinear_m", "nonlinear", {"color": "black", "lw": 1.6}),
                               ("linear_m", "linear", {"color": "tab:blue", "lw": 1.2, "ls": (0, (4, 2))})):
         if _filled(step.get(key)):
-            axes.plot(time, 1e3 * _array(step[key]), label=label, **style)
+            axes.plot(time, scale * _array(step[key]), label=name, **style)
     final, size = reference[-1], reference[-1] - reference[0]
     overshoot = finite_or_none(step.get("overshoot_limit"))
     if overshoot is not None:
@@ -235,7 +237,7 @@ def step_figure(step: Mapping) -> Figure:
     if band is not None:
         axes.axhspan(final - band * abs(size), final + band * abs(size), color="tab:green", alpha=0.3, lw=0,
                      label=f"±{format_value(100 * band)} % settling band")
-    axes.set_ylabel("position x_p [mm]")
+    axes.set_ylabel(label)
     _legend_above(axes, 5)
     if signals:
         _valve_and_pressures(axes_list[1], axes_list[2], time, step)

@@ -20,6 +20,7 @@ from workbench.analysis.simulation import simulate
 from workbench.controllers.servo_controller import ServoController
 from workbench.errors import ParameterError
 from workbench.plants.base import OperatingPoint
+from workbench.plants.lti import lti_plant
 from workbench.plants.servo import ValveControlledServo
 from workbench.serialization import finite_json, restore_json
 from workbench.specs.base import Evidence, Spec, Verdict
@@ -38,8 +39,9 @@ class Scenario:
     name : str
     servo : ValveControlledServo or None
     point : OperatingPoint or None
-    plant : control.StateSpace or None
-        The LTI plant when there is no servo.
+    plant : control.StateSpace or control.TransferFunction or None
+        The LTI plant when there is no servo: a SISO system is taken as current → position
+        (:func:`~workbench.plants.lti.lti_plant`).
     step : float
         Size of the certificate's nonlinear test step from the operating position, m.
     duration : float
@@ -56,6 +58,8 @@ class Scenario:
     def __post_init__(self) -> None:
         if (self.servo is None) == (self.plant is None):
             raise ParameterError("scenario", self.name, "a servo with an operating point, or an LTI plant", "Scenario")
+        if self.plant is not None:  # any control.TransferFunction or StateSpace, named or not
+            object.__setattr__(self, "plant", lti_plant(self.plant))
         if self.servo is not None and self.point is None:
             raise ParameterError("point", None, "an operating point of the servo", "Scenario")
 

@@ -1,0 +1,94 @@
+"""Any LTI system as the plant: `[plant] kind = "lti"` in a design file, and control systems in Python."""
+
+import json
+from pathlib import Path
+
+import control
+import numpy as np
+import pytest
+
+from workbench.cli import main
+from workbench.controllers import PID, ServoController
+from workbench.design import parse_design
+from workbench.tuning.problem import Scenario
+
+ROOT = Path(__file__).parents[2]
+LAG = ROOT / "designs" / "lti_third_order_lag.toml"
+
+
+def _design(plant: dict, **extra) -> dict:
+    return {"design": {"name": "lti"}, "plant": {"kind": "lti", **plant},
+            "controller": {"pid": {"kp": {"value": 0.5, "bounds": [0.01, 10.0]}}},
+            "specs": [{"kind": "gain_margin", "limit": 6.0}], **extra}
+
+
+@pytest.fixture(scope="module")
+def tuned(tmp_path_factory):
+    folder = tmp_path_factory.mktemp("lti")
+    assert main(["tune", str(LAG), "-o", str(folder), "--quiet"]) == 0
+    return json.loads((folder / "results.json").read_text()), (folder / "index.html").read_text()
+
+
+def test_a_third_order_lag_tunes_and_certifies_through_the_cli(tuned):
+    results, page = tuned
+    assert results["passed"] and results["plant"]["kind"] == "lti"
+    assert results["plant"]["parameters"]["numerator"] == pytest.approx([1.0])
+    assert results["plant"]["parameters"]["denominator"] == pytest.approx([1.0, 3.0, 3.0, 1.0])
+    assert results["loop"]["static_stiffness_N_per_m"] is None  # no load input: not defined
+    assert "An LTI plant" in page and page.count("<svg") == 6
+
+
+def test_the_tuned_pi_meets_the_margins_by_python_control(tuned):
+    """Independent check: L = (kp + ki/s)·1/(s + 1)³ by control.stability_margins."""
+    values = {p["name"]: p["value"] for p in tuned[0]["controller"]["parameters"]}
+    loop = control.tf([values["pid.kp"], values["pid.ki"]], [1.0, 0.0]) * control.tf([1.0], [1.0, 3.0, 3.0, 1.0])
+    gain, phase = control.stability_margins(loop)[:2]
+    assert 20 * np.log10(gain) >= 6.0 - 1e-6 and phase == pytest.approx(45.0, abs=1e-3)
+
+
+@pytest.mark.parametrize("form", [
+    {"zeros": [], "poles": [-1.0, -1.0, -1.0], "gain": 1.0},
+    {"A": [[0.0, 1.0, 0.0], [0.0, 0.0, 1.0], [-1.0, -3.0, -3.0]], "B": [[0.0], [0.0], [1.0]],
+     "C": [[1.0, 0.0, 0.0]], "D": [[0.0]]},
+])
+def test_every_form_gives_the_same_plant(form):
+    reference = parse_design(_design({"numerator": [1.0], "denominator": [1.0, 3.0, 3.0, 1.0]})).lti
+    other = parse_design(_design(form)).lti
+    omega = np.logspace(-2, 2, 50)
+    np.testing.assert_allclose(other(1j * omega), reference(1j * omega), rtol=1e-9)
+
+
+def test_complex_poles_as_pairs():
+    plant = parse_design(_design({"zeros": [], "poles": [[-1.0, 2.0], [-1.0, -2.0]], "gain": 5.0})).lti
+    assert complex(plant(0.0)) == pytest.approx(1.0)
+
+
+@pytest.mark.parametrize("plant, extra, message", [
+    ({"numerator": [1.0, 0.0, 0.0], "denominator": [1.0, 1.0]}, {}, "plant.denominator: must have a non-zero"),
+    ({"zeros": [], "poles": [[-1.0, 2.0]], "gain": 1.0}, {}, "plant.poles: complex values must come in conjugate"),
+    ({"numerator": [1.0]}, {}, "plant.denominator: is required"),
+    ({"numerator": [1.0], "denominator": [1.0, 1.0], "poles": [-1.0]}, {}, "exactly one of"),
+    ({"numerator": [1.0], "denominator": [1.0, float("nan")]}, {}, "plant.denominator[1]: must be a finite number"),
+    ({"numerator": [1.0], "denominator": [1.0, 1.0]}, {"scenarios": {"positions": [0.5]}},
+     "scenarios.positions: an LTI plant has no operating positions"),
+    ({"numerator": [1.0], "denominator": [1.0, 1.0]}, {"monte_carlo": {"draws": 3}}, "[monte_carlo]"),
+])
+def test_bad_lti_plants_are_refused_by_key(plant, extra, message):
+    with pytest.raises(Exception, match=message.replace("[", r"\[").replace("]", r"\]")):
+        parse_design(_design(plant, **extra))
+
+
+def test_a_controller_that_measures_what_the_plant_lacks_is_refused():
+    data = _design({"numerator": [1.0], "denominator": [1.0, 1.0, 0.0]})
+    data["controller"]["feedbacks"] = [{"kind": "velocity", "gain": 0.1}]
+    with pytest.raises(Exception, match=r"controller: reads \['velocity'\]"):
+        parse_design(data)
+
+
+@pytest.mark.parametrize("plant", [control.tf([1.0], [1.0, 3.0, 3.0, 1.0]),
+                                   control.ss(control.tf([1.0], [1.0, 3.0, 3.0, 1.0]))],
+                         ids=["TransferFunction", "unnamed StateSpace"])
+def test_python_control_systems_are_plants(plant):
+    """The issue's two crashes: a TransferFunction (no attribute 'A') and an unnamed ss ('current' not in list)."""
+    analysis = Scenario(name="lag", plant=plant).analyse(ServoController(pid=PID(kp=0.5)))
+    assert analysis.gain_margin.value_db == pytest.approx(20 * np.log10(8.0 / 0.5), rel=1e-9)  # critical gain 8
