@@ -96,7 +96,7 @@ def test_a_comparison_reaches_the_results_and_the_report(reproduced_all):
         assert row["peak_current_A"] <= 0.05 + 1e-9 and 0 < row["min_pressure_Pa"] < row["max_pressure_Pa"] < 21e6
     page = (folder / "index.html").read_text()
     assert "Controllers compared on the nonlinear plant" in page and "linear MPC (active-set QP, reference preview)" in page
-    assert page.count("<svg") == 7 + 3  # the design's figures and one per comparison case
+    assert page.count("<svg") == 8 + 3  # the design's figures and one per comparison case
 
 
 def test_json_flag_prints_the_results(tmp_path, capsys):

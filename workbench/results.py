@@ -9,6 +9,7 @@ from __future__ import annotations
 import dataclasses
 import datetime
 import importlib.metadata
+import math
 import platform
 
 import control
@@ -164,6 +165,27 @@ def _step_signals(nonlinear: TimeResponse, servo) -> dict:
             "supply_pressure_Pa": servo.supply_pressure}
 
 
+#: points of the ωh-over-the-stroke curve, and the share of the stroke kept from either end stop
+STROKE_POINTS, STROKE_END = 201, 0.02
+
+
+def _stroke(design: Design) -> dict:
+    """√(K_h/M_t) over the stroke (Rydberg eq. 4-26a) with its minimum and the design's positions, when the design
+    was sized or uses several positions (empty otherwise, and for a plant without a finite stroke)."""
+    servo = design.servo
+    if servo is None or not (design.sizing is not None or len(design.positions) > 1):
+        return {"position_m": []}
+    low, high = servo.actuator.position_range
+    if not math.isfinite(high - low):
+        return {"position_m": []}
+    positions = np.linspace(low + STROKE_END * (high - low), high - STROKE_END * (high - low), STROKE_POINTS)
+    omega = [math.sqrt(servo.hydraulic_spring(x) / servo.equivalent_mass(x)) for x in positions]
+    lowest = servo.minimum_resonance()
+    return {"position_m": positions, "omega_h_rad_s": omega, "minimum_position_m": lowest.position,
+            "minimum_rad_s": lowest.omega_h, "positions_m": list(design.positions),
+            "position_unit": servo.actuator.position_unit}
+
+
 def series(design: Design, scenarios: tuple[Scenario, ...], analyses: list[LoopAnalysis],
            nonlinear: TimeResponse, worst: int = 0) -> dict:
     """Figure data: Bode and Nyquist of the worst scenario's loop broken at the point of its smallest gain
@@ -199,6 +221,7 @@ def series(design: Design, scenarios: tuple[Scenario, ...], analyses: list[LoopA
                  "settling_band": 0.02, **_step_signals(nonlinear, nominal.servo)},
         "sensitivity": _sensitivity(analysis),
         "pole_zero": _pole_zero(analysis),
+        "stroke": _stroke(design),
         "stiffness": {"omega_rad_s": stiffness_omega, "stiffness_N_per_m": analysis.dynamic_stiffness(stiffness_omega),
                       "requirement_N_per_m": stiffness_limit} if _has_load(analysis) else {"omega_rad_s": []},
         "scenario_bode": scenario_bode,

@@ -41,7 +41,7 @@ def test_every_engineering_figure_is_in_the_report(appendix1):
     assert captions[2].startswith("Nichols chart") and captions[3].startswith("Sensitivity |S|")
     assert "Closed-loop poles and zeros" in captions
     assert "Step response: position, valve current and chamber pressures" in captions
-    assert render_html(appendix1).count("<svg") == len(captions) == 7
+    assert render_html(appendix1).count("<svg") == len(captions) == 8
 
 
 def _steps(response):
@@ -130,3 +130,12 @@ def test_quantities_are_shown_as_engineers_read_them(appendix1):
     assert f'{stiffness * 1e-6:.4g} kN/mm vs 5 kN/mm</td>' in page
     assert appendix1["plant"]["parameters"]["valve"]["rated_flow"] == pytest.approx(0.0015, rel=1e-3)
     assert appendix1["plant"]["units"]["valve.rated_flow"] == "m^3/s"
+
+
+def test_the_stroke_curve_has_the_books_lowest_resonance(appendix1):
+    """Rydberg App. 1: the lowest ωh = √(K_h/M_t) = 94.3 rad/s lies mid-stroke (a sized design shows the curve)."""
+    stroke = appendix1["series"]["stroke"]
+    assert stroke["minimum_rad_s"] == pytest.approx(94.3, rel=1e-3)
+    assert stroke["minimum_position_m"] == pytest.approx(0.5, abs=1e-6)
+    assert min(stroke["omega_h_rad_s"]) >= stroke["minimum_rad_s"] - 1e-9
+    assert "Hydraulic resonance ω_h over the stroke" in report_figures(appendix1)[-1][0]

@@ -26,7 +26,7 @@ SVG_SETTINGS = {"svg.fonttype": "path", "svg.hashsalt": "workbench"}
 
 #: where each series block keeps the array whose emptiness means "no data"
 SERIES_KEYS = {"bode": "omega_rad_s", "nyquist": "real", "step": "time_s", "stiffness": "omega_rad_s",
-               "sensitivity": "omega_rad_s", "pole_zero": "poles_real"}
+               "sensitivity": "omega_rad_s", "pole_zero": "poles_real", "stroke": "position_m"}
 
 
 def finite_or_none(value) -> float | None:
@@ -374,6 +374,36 @@ def nichols_figure(bode: Mapping) -> Figure:
     return figure
 
 
+def stroke_figure(stroke: Mapping) -> Figure:
+    """ωh = √(K_h/M_t) over the stroke with its minimum and the design's operating positions marked.
+
+    Examples
+    --------
+    >>> figure = stroke_figure({"position_m": [0.1, 0.5, 0.9], "omega_h_rad_s": [150.0, 94.3, 150.0],
+    ...     "minimum_position_m": 0.5, "minimum_rad_s": 94.3, "positions_m": [0.5], "position_unit": "m"})
+    >>> figure.axes[0].get_ylabel()
+    'ω_h [rad/s]'
+    """
+    figure = _figure(7.5, 4.2)
+    axes = figure.subplots()
+    metres = stroke.get("position_unit", "m") == "m"
+    scale, unit = (1e3, "mm") if metres else (1.0, stroke.get("position_unit", ""))
+    position, omega = scale * _array(stroke["position_m"]), _array(stroke["omega_h_rad_s"])
+    axes.plot(position, omega, color="black", lw=1.5, label="√(K_h/M_t)")
+    lowest, where = finite_or_none(stroke.get("minimum_rad_s")), finite_or_none(stroke.get("minimum_position_m"))
+    if lowest is not None and where is not None:
+        axes.plot([scale * where], [lowest], "v", color="tab:red", markersize=8,
+                  label=f"minimum {format_value(lowest)} rad/s ({format_value(lowest / (2 * math.pi))} Hz) "
+                        f"at {format_value(scale * where)} {unit}")
+    for k, x in enumerate(stroke.get("positions_m") or ()):
+        axes.axvline(scale * float(x), color="tab:blue", lw=0.9, ls="--", label="design positions" if k == 0 else None)
+    axes.set_xlabel(f"position x_p [{unit}]")
+    axes.set_ylabel("ω_h [rad/s]")
+    axes.grid(True, lw=0.3)
+    _legend(axes)
+    return figure
+
+
 #: damping ratios drawn as rays in the pole-zero map
 DAMPING_LINES = (0.1, 0.2, 0.4, 0.7)
 
@@ -551,6 +581,9 @@ def report_figures(results: Mapping) -> list[tuple[str, Figure]]:
         figures.append((caption, step_figure(series["step"])))
     if has_series(series, "stiffness"):
         figures.append(("Dynamic stiffness", stiffness_figure(series["stiffness"])))
+    if has_series(series, "stroke"):
+        figures.append(("Hydraulic resonance ω_h over the stroke, its minimum and the design positions",
+                        stroke_figure(series["stroke"])))
     return figures
 
 
