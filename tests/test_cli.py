@@ -334,7 +334,7 @@ def test_list_shows_one_topic(capsys):
     assert "spec gain_margin" in out and "FourWayValve" not in out and "comparison controller" not in out
     assert main(["list", "controllers"]) == 0
     out = capsys.readouterr().out
-    assert "PID:" in out and "FourWayValve" not in out and "spec " not in out
+    assert "PID [controller.pid]:" in out and "FourWayValve" not in out and "spec " not in out
 
 
 def test_a_misspelt_reproduction_gets_a_suggestion(capsys):
@@ -585,3 +585,17 @@ def test_export_writes_the_controller_code_from_a_results_file(tmp_path, capsys)
     assert main(["export", results, "--format", "csv", "-o", str(tmp_path / "sheet"), "--quiet"]) == 0
     assert main(["export", results, "--format", "st", "-o", str(tmp_path / "st"), "--quiet"]) == 2
     assert "sample_time" in capsys.readouterr().err
+
+
+def test_list_names_the_design_file_kinds_and_prints_json(capsys):
+    """`list` says where a design file writes each model and by which kind (FourWayValve is `four_way`)."""
+    assert main(["list", "plants"]) == 0
+    assert 'FourWayValve [plant.valve] kind = "four_way":' in capsys.readouterr().out
+    assert main(["list", "--json"]) == 0
+    listing = json.loads(capsys.readouterr().out)
+    entries = {entry["class"]: entry for entry in listing["models"]}
+    assert (entries["FourWayValve"]["table"], entries["FourWayValve"]["kind"]) == ("plant.valve", "four_way")
+    assert all(entry["table"] for entry in listing["models"])
+    rated = next(p for p in entries["FourWayValve"]["parameters"] if p["name"] == "rated_flow")
+    assert rated == {"name": "rated_flow", "required": True, "default": None, "unit": "m^3/s", "tunable": False}
+    assert {"gain_margin", "phase_margin", "static_stiffness"} <= {spec["kind"] for spec in listing["specs"]}

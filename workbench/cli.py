@@ -113,22 +113,57 @@ def models() -> tuple[type, ...]:
 DESIGN_FOLDERS = (Path("designs"), Path("designs") / "examples")
 
 
-def describe(model: type) -> str:
-    """One block of text: the model's summary line and its parameters (with units where the design file has them)."""
+def design_kinds() -> dict[type, tuple[str, str]]:
+    """Each model's place in a design file: ``(table, kind)`` — the table it is written in and the ``kind`` that
+    names it there ("" where the table takes no kind)."""
+    from workbench import controllers, plants
+    from workbench.design import ACTUATORS, DYNAMICS, FEEDBACKS, FEEDFORWARDS, VALVES
+    places = {cls: ("plant.valve", kind) for kind, cls in VALVES.items()}
+    places.update({cls: ("plant.valve.dynamics", kind) for kind, cls in DYNAMICS.items()})
+    places.update({cls: ("plant.actuator", kind) for kind, cls in ACTUATORS.items()})
+    places.update({cls: ("controller.feedforward", kind) for kind, cls in FEEDFORWARDS.items()})
+    places.update({cls: ("controller.feedbacks", kind) for kind, cls in FEEDBACKS.items()})
+    places.update({plants.MassLoad: ("plant.load", ""), plants.Fluid: ("plant.fluid", ""),
+                   plants.ValveControlledServo: ("plant", ""), controllers.PID: ("controller.pid", ""),
+                   controllers.PreFilter: ("controller.prefilter", ""), controllers.ServoController: ("controller", "")})
+    return places
+
+
+def model_entry(model: type) -> dict:
+    """A model as data: its class, design-file table and kind, summary and parameters (default, unit, tunable)."""
     from workbench.design import UNITS
-    summary = (model.__doc__ or "").strip().splitlines()[0]
+    table, kind = design_kinds().get(model, ("", ""))
     units = UNITS.get(model, {})
     tunable = getattr(model, "parameter_units", {})
-    lines = [f"{model.__name__}: {summary}"]
+    parameters = []
     for field in dataclasses.fields(model):
         if field.default is not dataclasses.MISSING:
-            default = f" = {field.default!r}"
+            default = field.default if isinstance(field.default, (int, float, str, bool, type(None))) else repr(field.default)
         elif field.default_factory is not dataclasses.MISSING:
-            default = f" = {field.default_factory.__name__}()"
+            default = f"{field.default_factory.__name__}()"
         else:
+            default = None
+        parameters.append({"name": field.name, "required": default is None and field.default is dataclasses.MISSING
+                           and field.default_factory is dataclasses.MISSING, "default": default,
+                           "unit": units.get(field.name), "tunable": field.name in tunable})
+    return {"class": model.__name__, "table": table, "kind": kind,
+            "summary": (model.__doc__ or "").strip().splitlines()[0], "parameters": parameters}
+
+
+def describe(model: type) -> str:
+    """One block of text: the model's summary line, where a design file writes it, and its parameters (with units
+    where the design file has them)."""
+    entry = model_entry(model)
+    place = f" [{entry['table']}]" + (f' kind = "{entry["kind"]}"' if entry["kind"] else "") if entry["table"] else ""
+    lines = [f"{entry['class']}{place}: {entry['summary']}"]
+    for parameter in entry["parameters"]:
+        if parameter["required"]:
             default = " (required)"
-        unit = f" [{units[field.name] or '-'}]" if field.name in units else ""
-        lines.append(f"    {field.name}{default}{unit}{' tunable' if field.name in tunable else ''}")
+        else:
+            default = f" = {parameter['default']!r}" if not isinstance(parameter["default"], str) or not \
+                parameter["default"].endswith("()") else f" = {parameter['default']}"
+        unit = f" [{parameter['unit'] or '-'}]" if parameter["unit"] is not None else ""
+        lines.append(f"    {parameter['name']}{default}{unit}{' tunable' if parameter['tunable'] else ''}")
     return "\n".join(lines)
 
 
@@ -504,13 +539,16 @@ def _is_number(text: str) -> bool:
 def command_list(arguments, terminal: Terminal) -> int:
     from workbench import specs
     topic = getattr(arguments, "topic", None)
-    blocks = []
-    for model in models():
-        kind = "plants" if model.__module__.startswith("workbench.plants") else "controllers"
-        if topic in (None, kind):
-            blocks.append(describe(model))
-    if topic in (None, "specs"):
-        blocks += [describe_spec(cls) for cls in specs.SPECS.values()]
+    chosen = [model for model in models()
+              if topic in (None, "plants" if model.__module__.startswith("workbench.plants") else "controllers")]
+    spec_classes = list(specs.SPECS.values()) if topic in (None, "specs") else []
+    if getattr(arguments, "json", False):
+        listing = {"models": [model_entry(model) for model in chosen],
+                   "specs": [{"kind": cls.kind, "unit": cls.unit, "sense": cls.sense,
+                              "summary": (cls.__doc__ or "").strip().splitlines()[0]} for cls in spec_classes]}
+        terminal.out(json.dumps(listing, indent=1, ensure_ascii=False))
+        return 0
+    blocks = [describe(model) for model in chosen] + [describe_spec(cls) for cls in spec_classes]
     if topic in (None, "comparison"):
         blocks += describe_contenders()
     terminal.out("\n\n".join(blocks))
@@ -607,6 +645,8 @@ def build_parser() -> argparse.ArgumentParser:
                                               "file may name, with their parameters, units and defaults.")
     listing.add_argument("topic", nargs="?", choices=LIST_TOPICS, metavar="TOPIC",
                          help=f"show only one of: {', '.join(LIST_TOPICS)} (default: everything)")
+    listing.add_argument("--json", action="store_true",
+                         help="the models (class, design-file table and kind, parameters with units) and specs as JSON")
     listing.add_argument("--quiet", action="store_true", help="accepted for symmetry: list prints no progress")
     listing.set_defaults(run=command_list)
     export = commands.add_parser(
