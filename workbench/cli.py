@@ -517,6 +517,13 @@ def command_report(arguments, terminal: Terminal) -> int:
 LIST_TOPICS = ("plants", "controllers", "specs", "comparison")
 
 
+def command_schema(arguments, terminal: Terminal) -> int:
+    """``schema``: the JSON Schema of design files (:mod:`workbench.schema`)."""
+    from workbench.schema import design_schema
+    terminal.out(json.dumps(design_schema(), indent=1, ensure_ascii=False))
+    return 0
+
+
 def command_export(arguments, terminal: Terminal) -> int:
     """``export``: the designed controller as a parameter sheet (csv, json) or its sampled law (c, st)."""
     from workbench.export import write_export
@@ -649,6 +656,12 @@ def build_parser() -> argparse.ArgumentParser:
                          help="the models (class, design-file table and kind, parameters with units) and specs as JSON")
     listing.add_argument("--quiet", action="store_true", help="accepted for symmetry: list prints no progress")
     listing.set_defaults(run=command_list)
+    schema = commands.add_parser("schema", help="print the JSON Schema of design files",
+                                 description="Print the JSON Schema (draft 2020-12) of design files, built from the "
+                                             "loader's own tables: every key with its type, units, kinds and "
+                                             "limits (for editors and validators of the parsed TOML).")
+    schema.add_argument("--quiet", action="store_true", help="accepted for symmetry: schema prints no progress")
+    schema.set_defaults(run=command_schema)
     export = commands.add_parser(
         "export", help="the designed controller as a parameter sheet (csv, json) or code (c, st)",
         description="Export the designed controller of a results.json: a parameter sheet with units (csv, json), "
