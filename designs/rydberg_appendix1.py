@@ -1,16 +1,19 @@
 """Rydberg, Appendix 1, as a design script: the same design as ``rydberg_appendix1.toml``, built with the API.
 
-Run ``python designs/rydberg_appendix1.py``: it sizes the servo from the requirements, tunes the P
-gain for the 6 dB amplitude margin, certifies every spec on the exact analysis of the sized
-nonlinear plant, and prints the loop measures and the verdicts (the same numbers
-``workbench tune designs/rydberg_appendix1.toml`` reports).
+Run ``python designs/rydberg_appendix1.py [FOLDER]``: it sizes the servo from the requirements, tunes
+the P gain for the 6 dB amplitude margin, certifies every spec on the exact analysis of the sized
+nonlinear plant, writes the same report pair as ``workbench tune designs/rydberg_appendix1.toml``
+(``FOLDER/index.html`` and ``results.json``, default ``reports/rydberg_appendix1_script``) and prints
+the loop measures and the verdicts.
 """
 
 from __future__ import annotations
 
+import sys
+
 from workbench.controllers import PID, ServoController
 from workbench.design import Design, TunerSettings
-from workbench.run import run_design
+from workbench.run import run_and_report
 from workbench.sizing import PositionServoRequirements, size_position_servo
 from workbench.specs import BandwidthSpec, GainMarginSpec, StaticStiffnessSpec
 
@@ -33,8 +36,9 @@ def design() -> Design:
     )
 
 
-def main() -> dict:
-    results = run_design(design(), tune=True)
+def main(folder: str = "reports/rydberg_appendix1_script") -> dict:
+    results = run_and_report(design(), folder)
+    print(f"wrote {folder}/index.html and {folder}/results.json")
     loop = results["loop"]
     print(f"K_v = {loop['K_v']:.4g} 1/s, gain margin = {loop['gain_margin_db']:.3f} dB, "
           f"static stiffness = {loop['static_stiffness_N_per_m']:.4g} N/m")
@@ -45,4 +49,4 @@ def main() -> dict:
 
 
 if __name__ == "__main__":
-    main()
+    main(*sys.argv[1:2])

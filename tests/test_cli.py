@@ -599,3 +599,14 @@ def test_list_names_the_design_file_kinds_and_prints_json(capsys):
     rated = next(p for p in entries["FourWayValve"]["parameters"] if p["name"] == "rated_flow")
     assert rated == {"name": "rated_flow", "required": True, "default": None, "unit": "m^3/s", "tunable": False}
     assert {"gain_margin", "phase_margin", "static_stiffness"} <= {spec["kind"] for spec in listing["specs"]}
+
+
+def test_the_design_script_writes_the_report_pair(tmp_path, capsys):
+    """`python designs/rydberg_appendix1.py FOLDER` writes index.html and results.json as `workbench tune` does."""
+    from workbench.reproduction import load_example
+    script = load_example(ROOT / "designs" / "rydberg_appendix1.py")
+    results = script.main(str(tmp_path / "scripted"))
+    written = json.loads((tmp_path / "scripted" / "results.json").read_text())
+    assert written["loop"]["K_v"] == pytest.approx(results["loop"]["K_v"]) and not written["passed"]
+    page = (tmp_path / "scripted" / "index.html").read_text()
+    assert page.startswith("<!DOCTYPE html>") and "Ways forward" in page

@@ -183,6 +183,30 @@ def run_design(design: Design, tune: bool, progress: Callable[[str], None] = lam
                          comparison, worst=worst, robust=robust, study_error=study_error, remedies=remedies)
 
 
+def run_and_report(design: Design, folder=None, tune: bool = True, advice: bool = True,
+                   progress: Callable[[str], None] = lambda message: None) -> dict:
+    """:func:`run_design`, then the same report pair ``workbench tune`` writes: ``folder/index.html`` and
+    ``folder/results.json`` (default ``reports/<design name>``), replaced as one unit. For design scripts and
+    notebooks.
+
+    Returns
+    -------
+    dict
+        The results as written to results.json (JSON-safe: infinities as strings).
+    """
+    from pathlib import Path
+
+    from workbench.report import write_report
+    from workbench.report.folder import check_output_folder
+    from workbench.serialization import finite_json
+    directory = Path(folder) if folder is not None else Path("reports") / design.name
+    check_output_folder(directory)
+    results = finite_json(run_design(design, tune=tune, progress=progress, advice=advice))
+    results["warnings"] = list(design.warnings)
+    write_report(results, directory, with_results=True)
+    return results
+
+
 def worst_scenario(verdicts, scenarios: tuple[Scenario, ...]) -> int:
     """Index of the scenario closest to failing (or failing most): the largest normalized hard verdict."""
     def severity(scenario: Scenario) -> float:
