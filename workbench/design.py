@@ -161,8 +161,12 @@ class MonteCarloSettings:
     required_pass_rate: float = 1.0
     robust: bool = False
     training_draws: int = 20
+    distributions: tuple = ()
+    """Spreads of any servo parameters (``[monte_carlo.parameters]``, :class:`~workbench.tuning.distributions.Distribution`)."""
 
     PARAMETERS = ("bulk_modulus", "mass", "centre_leakage")
+    #: the servo path of each of :data:`PARAMETERS`
+    PATHS = {"bulk_modulus": "fluid.bulk_modulus", "mass": "load.mass", "centre_leakage": "valve.centre_leakage"}
     #: the largest counts a design file may ask for at one position (see MAX_DRAW_EVALUATIONS)
     MAX_DRAWS = MAX_DRAW_EVALUATIONS
     MAX_TRAINING_DRAWS = 35
@@ -704,7 +708,7 @@ def parse_design(data: dict, source: str = "<design>", sha256: str = "") -> Desi
     scenario.done()
     tuner = _tuner(root.table("tuner", {}))
     monte_carlo_table = root.table("monte_carlo", None)
-    monte_carlo = None if monte_carlo_table is None else _monte_carlo(monte_carlo_table)
+    monte_carlo = None if monte_carlo_table is None else _monte_carlo(monte_carlo_table, servo)
     _check_work(source, tuner, monte_carlo, len(positions))
     published = tuple(_published(t) for t in root.tables("published", MAX_PUBLISHED))
     comparison_table = root.table("comparison", None)
@@ -1049,12 +1053,65 @@ def _check_mpc_work(table: _Table, settings: ComparisonSettings, cases: dict) ->
                                                    "lengthen sample_time or shrink the horizon)")
 
 
-def _monte_carlo(table: _Table) -> MonteCarloSettings:
+def _distributions(table: _Table | None, servo) -> tuple:
+    """``[monte_carlo.parameters]``: ``"path" = { distribution = ..., ... }`` for any numeric servo parameter, each
+    value read in the parameter's own unit (:data:`UNITS`)."""
+    from workbench.tuning.distributions import KINDS, Distribution
+    if table is None:
+        return ()
+    found = []
+    for path in list(table.data)[:MAX_TABLES + 1]:
+        if len(found) == MAX_TABLES:
+            raise table.error(path, f"at most {MAX_TABLES} parameters")
+        unit = _parameter_unit(servo, path)
+        if unit is None:
+            raise table.error(path, "names no numeric parameter of the servo; give its path, e.g. "
+                                    "fluid.bulk_modulus, load.mass, valve.centre_leakage, actuator.line_volume")
+        spread = table.table(path)
+        kind = spread.text("distribution", KINDS)
+        if kind == "uniform":
+            values = spread.pair("range", unit)
+        elif kind == "choice":
+            listed = spread.raw("values")
+            if not isinstance(listed, list) or not 1 <= len(listed) <= MAX_TABLES:
+                raise spread.error("values", f"must be a list of 1 to {MAX_TABLES} values, got {shown(listed)}")
+            values = []
+            for k, value in enumerate(listed):
+                try:
+                    values.append(to_si(value, unit))
+                except UnitError as error:
+                    raise spread.error(f"values[{k}]", str(error)) from error
+        else:
+            first, second = KINDS[kind]
+            values = (spread.number(first, unit), spread.number(second, unit if kind == "normal" else ""))
+        spread.done()
+        try:
+            found.append(Distribution(path, kind, tuple(float(v) for v in values)))
+        except WorkbenchError as error:
+            raise table.error(path, str(error)) from error
+    return tuple(found)
+
+
+def _parameter_unit(servo, path: str) -> str | None:
+    """The unit of the numeric servo parameter at ``path`` (``"fluid.bulk_modulus"`` → ``"Pa"``), or None."""
+    obj, *parts = [servo, *path.split(".")]
+    for part in parts[:-1]:
+        obj = getattr(obj, part, None)
+        if not dataclasses.is_dataclass(obj):
+            return None
+    value = getattr(obj, parts[-1], None)
+    if isinstance(value, bool) or not isinstance(value, (int, float)):
+        return None
+    return UNITS.get(type(obj), {}).get(parts[-1], {"supply_pressure": "Pa", "transducer_gain": "V/m"}.get(parts[-1]))
+
+
+def _monte_carlo(table: _Table, servo) -> MonteCarloSettings:
     values = {"draws": table.integer("draws", 50, minimum=1), "seed": table.integer("seed", 0),
               "bulk_modulus": table.pair("bulk_modulus", "Pa", None), "mass": table.pair("mass", "kg", None),
               "centre_leakage": table.pair("centre_leakage", "m^5/(N*s)", None),
               "required_pass_rate": table.number("required_pass_rate", "", 1.0),
-              "robust": table.flag("robust", False), "training_draws": table.integer("training_draws", 20, minimum=1)}
+              "robust": table.flag("robust", False), "training_draws": table.integer("training_draws", 20, minimum=1),
+              "distributions": _distributions(table.table("parameters", None), servo)}
     table.done()
     for name, limit in (("draws", MonteCarloSettings.MAX_DRAWS), ("training_draws", MonteCarloSettings.MAX_TRAINING_DRAWS)):
         if values[name] > limit:
@@ -1063,8 +1120,13 @@ def _monte_carlo(table: _Table) -> MonteCarloSettings:
         pair = values[name]
         if pair is not None and not 0 < pair[0] <= pair[1] < math.inf:
             raise table.error(name, f"must be 0 < low <= high < inf, got {pair}")
-    if all(values[name] is None for name in MonteCarloSettings.PARAMETERS):
-        raise table.error("bulk_modulus", f"give at least one range to draw from: {list(MonteCarloSettings.PARAMETERS)}")
+    if all(values[name] is None for name in MonteCarloSettings.PARAMETERS) and not values["distributions"]:
+        raise table.error("bulk_modulus", f"give at least one range to draw from: {list(MonteCarloSettings.PARAMETERS)} "
+                                          "or [monte_carlo.parameters]")
+    written = {MonteCarloSettings.PATHS[name] for name in MonteCarloSettings.PARAMETERS if values[name] is not None}
+    twice = sorted(written & {d.path for d in values["distributions"]})
+    if twice:
+        raise table.error(f"parameters.{twice[0]}", "is also given as a range above: give each parameter once")
     if not 0 < values["required_pass_rate"] <= 1:
         raise table.error("required_pass_rate", f"must be in (0, 1], got {values['required_pass_rate']!r}")
     return MonteCarloSettings(**values)

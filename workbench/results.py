@@ -292,7 +292,7 @@ def monte_carlo_block(study: MonteCarloResult | None, robust=None, error: str | 
     block = {"draws": study.draws, "passed": study.passed, "pass_rate": study.pass_rate,
              "confidence_interval": [low, high], "required_pass_rate": study.required_pass_rate,
              "meets_requirement": study.meets_requirement, "worst_draw": _draw(study.worst_draw),
-             "worst": dict(study.worst), "robust": None}
+             "worst": dict(study.worst), "sensitivity": dict(study.sensitivity), "robust": None}
     if robust is not None:
         block["robust"] = {"before_pass_rate": robust.before.pass_rate, "before_passed": robust.before.passed,
                            "rounds": robust.rounds, "added": list(robust.added),

@@ -11,6 +11,7 @@ from workbench.design import Design, MonteCarloSettings
 from workbench.errors import WorkbenchError
 from workbench.results import build_results
 from workbench.tuning.casadi_tuner import CasadiTuner
+from workbench.tuning.distributions import with_values
 from workbench.tuning.problem import Scenario, TuningProblem, TuningResult
 from workbench.tuning.studies import MonteCarloResult, monte_carlo
 
@@ -20,23 +21,19 @@ ROBUST_DRAWS_PER_ROUND = 3
 
 
 def with_parameters(design: Design, parameters: dict):
-    """The design's servo with drawn ``parameters`` (bulk modulus, mass, centre leakage; SI)."""
-    servo = design.servo
-    if "bulk_modulus" in parameters:
-        servo = dataclasses.replace(servo, fluid=dataclasses.replace(servo.fluid, bulk_modulus=parameters["bulk_modulus"]))
-    if "mass" in parameters:
-        servo = dataclasses.replace(servo, load=dataclasses.replace(servo.load, mass=parameters["mass"]))
-    if "centre_leakage" in parameters:
-        valve = dataclasses.replace(servo.valve, centre_leakage=parameters["centre_leakage"])
-        servo = dataclasses.replace(servo, valve=valve)
-    return servo
+    """The design's servo with drawn ``parameters`` (SI), by servo path (``"fluid.bulk_modulus"``) or by the short
+    names of the ``[monte_carlo]`` ranges (``bulk_modulus``, ``mass``, ``centre_leakage``)."""
+    return with_values(design.servo, {MonteCarloSettings.PATHS.get(name, name): value
+                                      for name, value in parameters.items()})
 
 
 def _sampler(design: Design, settings: MonteCarloSettings):
-    """``rng -> (servo, parameters)``: each ranged parameter drawn uniformly."""
+    """``rng -> (servo, parameters)``: each ranged parameter drawn uniformly, then each of the study's
+    distributions."""
     def sample(rng):
         parameters = {name: float(rng.uniform(*getattr(settings, name))) for name in settings.PARAMETERS
                       if getattr(settings, name) is not None}
+        parameters.update({spread.path: spread.draw(rng) for spread in settings.distributions})
         return with_parameters(design, parameters), parameters
     return sample
 

@@ -171,6 +171,24 @@ def _contender(kind: str) -> dict:
     return table(properties, ["kind"])
 
 
+def _spreads() -> dict:
+    """``[monte_carlo.parameters]``: a servo path (``"fluid.bulk_modulus"``) → its distribution."""
+    spreads = {"uniform": table({"distribution": {"const": "uniform"}, "range": pair("the parameter's")},
+                                ["distribution", "range"]),
+               "normal": table({"distribution": {"const": "normal"}, "mean": quantity("the parameter's"),
+                                "std": quantity("the parameter's")}, ["distribution", "mean", "std"]),
+               "log_normal": table({"distribution": {"const": "log_normal"}, "median": quantity("the parameter's"),
+                                    "factor": {"type": "number", "minimum": 1}}, ["distribution", "median", "factor"]),
+               "choice": table({"distribution": {"const": "choice"},
+                                "values": {"type": "array", "items": quantity("the parameter's"), "minItems": 1,
+                                           "maxItems": MAX_TABLES}}, ["distribution", "values"])}
+    selected = {"type": "object", "required": ["distribution"], "properties": {"distribution": {"enum": list(spreads)}},
+                "allOf": [{"if": {"properties": {"distribution": {"const": kind}}}, "then": branch}
+                          for kind, branch in spreads.items()]}
+    return {"type": "object", "maxProperties": MAX_TABLES, "additionalProperties": selected,
+            "propertyNames": {"pattern": r"^[a-z_]+(\.[a-z_]+)*$"}}
+
+
 def _comparison() -> dict:
     def case(*keys):
         return table({key: quantity(unit) for key, unit in keys}, [key for key, _ in keys])
@@ -211,7 +229,8 @@ def design_schema() -> dict:
             "monte_carlo": table({"draws": integer(1, MonteCarloSettings.MAX_DRAWS), "seed": integer(),
                                   "bulk_modulus": pair("Pa"), "mass": pair("kg"), "centre_leakage": pair("m^5/(N*s)"),
                                   "required_pass_rate": quantity(""), "robust": {"type": "boolean"},
-                                  "training_draws": integer(1, MonteCarloSettings.MAX_TRAINING_DRAWS)}),
+                                  "training_draws": integer(1, MonteCarloSettings.MAX_TRAINING_DRAWS),
+                                  "parameters": _spreads()}),
             "published": {"type": "array", "maxItems": MAX_PUBLISHED, "items": table(
                 {"quantity": {"type": "string"}, "value": quantity("the unit given"), "unit": {"type": "string"},
                  "tolerance": quantity(""), "note": {"type": "string"}}, ["quantity", "value"])},

@@ -8,7 +8,7 @@ from collections.abc import Callable
 from dataclasses import dataclass
 
 import numpy as np
-from scipy.stats import beta
+from scipy.stats import beta, spearmanr
 
 from workbench.errors import ParameterError
 from workbench.plants.servo import ValveControlledServo
@@ -63,6 +63,11 @@ class MonteCarloResult:
     worst: dict
     outcomes: tuple[Draw, ...] = ()
     required_pass_rate: float = 1.0
+    sensitivity: dict = dataclasses.field(default_factory=dict)
+    """Spearman rank correlation of each hard spec's worst normalized value over the draws (closer to failing:
+    larger) with each drawn parameter: ``{kind: {parameter: ρ}}``, ρ in [−1, 1] (``None`` where a column does
+    not vary; a spec that never varies, such as a stability met by every draw, is left out); empty below
+    :data:`SENSITIVITY_DRAWS` draws."""
 
     @property
     def pass_rate(self) -> float:
@@ -112,7 +117,7 @@ def monte_carlo(problem: TuningProblem, values: dict,
         raise ParameterError("required_pass_rate", required_pass_rate, "in (0, 1]", "monte_carlo")
     controller = problem.controller.with_values(values)
     generator = np.random.default_rng(seed)
-    worst, outcomes = {}, []
+    worst, outcomes, measured = {}, [], []
     for index in range(draws):
         servo, parameters = sample(generator)
         scenarios = tuple(Scenario.at(servo, x) for x in positions)
@@ -121,10 +126,39 @@ def monte_carlo(problem: TuningProblem, values: dict,
         outcomes.append(Draw(index=index, parameters=dict(parameters), passed=all(v.passed for v in hard),
                              failed=tuple(f"{v.kind} @ {v.scenario}" for v in hard if not v.passed),
                              normalized=max(v.normalized for v in hard)))
+        by_kind = {}
         for verdict in verdicts:
             worst[verdict.kind] = max(worst.get(verdict.kind, -math.inf), verdict.normalized)
+            if verdict.hard:
+                by_kind[verdict.kind] = max(by_kind.get(verdict.kind, -math.inf), verdict.normalized)
+        measured.append(by_kind)
     return MonteCarloResult(draws=draws, passed=sum(draw.passed for draw in outcomes), worst=worst,
-                            outcomes=tuple(outcomes), required_pass_rate=required_pass_rate)
+                            outcomes=tuple(outcomes), required_pass_rate=required_pass_rate,
+                            sensitivity=rank_sensitivity(outcomes, measured))
+
+
+#: draws below which no sensitivity is computed
+SENSITIVITY_DRAWS = 5
+
+
+def rank_sensitivity(outcomes, measured: list[dict]) -> dict:
+    """``{kind: {parameter: ρ}}``: Spearman's rank correlation between each drawn parameter and each hard spec's
+    worst normalized value; infinite values (an unstable draw) rank above every finite one."""
+    if len(outcomes) < SENSITIVITY_DRAWS:
+        return {}
+    names = list(outcomes[0].parameters)
+    result = {}
+    for kind in measured[0]:
+        column = np.array([row.get(kind, math.nan) for row in measured], dtype=float)
+        column = np.where(np.isposinf(column), np.finfo(float).max, column)
+        result[kind] = {}
+        for name in names:
+            drawn = np.array([draw.parameters[name] for draw in outcomes], dtype=float)
+            finite = column[np.isfinite(column)]
+            varies = np.ptp(drawn) > 0 and finite.size > 1 and np.ptp(finite) > 0
+            rho = spearmanr(drawn, column, nan_policy="omit").statistic if varies else math.nan
+            result[kind][name] = float(rho) if math.isfinite(rho) else None
+    return {kind: row for kind, row in result.items() if any(rho is not None for rho in row.values())}
 
 
 @dataclass(frozen=True)
