@@ -2,6 +2,9 @@
 with valve current and chamber pressures (issue "an engineer-grade report")."""
 
 import json
+import re
+import shutil
+import subprocess
 from pathlib import Path
 
 import control
@@ -12,7 +15,7 @@ from workbench.analysis.frequency import peak, sampled_response
 from workbench.analysis.plot_grid import MAX_CHORD, MAX_PHASE_STEP, adaptive_response, plot_range
 from workbench.design import load_design
 from workbench.report.figures import pole_zero_figure, report_figures, step_figure
-from workbench.report.render import render_html
+from workbench.report.render import render_html, write_report
 from workbench.run import run_design
 from workbench.serialization import finite_json
 
@@ -139,3 +142,34 @@ def test_the_stroke_curve_has_the_books_lowest_resonance(appendix1):
     assert stroke["minimum_position_m"] == pytest.approx(0.5, abs=1e-6)
     assert min(stroke["omega_h_rad_s"]) >= stroke["minimum_rad_s"] - 1e-9
     assert "Hydraulic resonance ω_h over the stroke" in report_figures(appendix1)[-1][0]
+
+
+BROWSER = next(filter(None, map(shutil.which, ("chromium", "chromium-browser", "google-chrome"))), None)
+HEADLESS = ["--headless", "--no-sandbox", "--disable-gpu", "--disable-background-networking", "--disable-component-update",
+            "--disable-sync", "--no-first-run", "--enable-logging=stderr", "--v=0"]
+
+
+def _headless(tmp_path, page: Path, *options) -> subprocess.CompletedProcess:
+    return subprocess.run([BROWSER, *HEADLESS, f"--user-data-dir={tmp_path / 'profile'}", *options, page.as_uri()],
+                          capture_output=True, text=True, timeout=120)
+
+
+@pytest.mark.skipif(BROWSER is None, reason="chromium not installed: the headless rendering check needs Debian's chromium")
+@pytest.mark.parametrize("name", ["rydberg_appendix1", "rydberg_appendix1_acceleration_feedback"])
+def test_the_real_reports_render_print_and_screenshot_in_chromium(tmp_path, name):
+    """Headless Chromium takes a screenshot of each real report without a console error, and prints it to a PDF of
+    at most 14 A4 pages (the print stylesheet: tables fit the page, rows and figures not split)."""
+    page = write_report(json.loads(json.dumps(finite_json(run_design(_design(name), tune=False, advice=True)))),
+                        tmp_path / "report")
+    shot = _headless(tmp_path, page, "--hide-scrollbars", "--window-size=1280,2400",
+                     f"--screenshot={tmp_path / 'page.png'}")
+    assert shot.returncode == 0, shot.stderr
+    assert (tmp_path / "page.png").read_bytes()[:8] == b"\x89PNG\r\n\x1a\n"
+    errors = [line for line in shot.stderr.splitlines()
+              if any(marker in line for marker in ("Uncaught", "ERROR:CONSOLE", "Console error"))]
+    assert not errors
+    printed = _headless(tmp_path, page, "--no-pdf-header-footer", f"--print-to-pdf={tmp_path / 'page.pdf'}")
+    assert printed.returncode == 0, printed.stderr
+    pdf = (tmp_path / "page.pdf").read_bytes()
+    pages = len(re.findall(rb"/Type\s*/Page[^s]", pdf))
+    assert pdf.startswith(b"%PDF") and 3 <= pages <= 14, pages
