@@ -34,7 +34,7 @@ from workbench.serialization import restore_json
 DESIGNS = Path(__file__).parents[1] / "designs"
 #: the shipped designs by short name
 FILES = {"appendix": "rydberg_appendix1.toml", "pressure": "rydberg_appendix1_pressure_feedback.toml",
-         "acceleration": "rydberg_appendix1_acceleration_feedback.toml"}
+         "acceleration": "rydberg_appendix1_acceleration_feedback.toml", "lti": "lti_third_order_lag.toml"}
 #: the acceleration design's comparison cut to 0.1 s cases and one model error (the full one takes about a minute)
 SHORT_COMPARISON = {"model_errors": [[1.3, 0.7]], "sine": {"duration": "0.1 s"},
                     "trapezoid": {"distance": "10 mm", "duration": "0.1 s"},
@@ -183,6 +183,11 @@ ADDITIONS = [
     (("monte_carlo",), {"bulk_modulus": ["800 MPa", "1200 MPa"], "mass": ["800 kg", "1000 kg"], "draws": 5}),
     (("monte_carlo",), {"centre_leakage": ["1e-12 m^5/(N*s)", "2e-11 m^5/(N*s)"], "draws": 3,
                         "required_pass_rate": 0.5}),
+    (("monte_carlo",), {"draws": 4, "parameters": {"load.mass": {"distribution": "normal", "mean": "900 kg",
+                                                                   "std": "50 kg"}}}),
+    (("monte_carlo",), {"draws": 3, "parameters": {
+        "actuator.line_volume": {"distribution": "choice", "values": ["0 cm^3", "300 cm^3"]},
+        "valve.centre_leakage": {"distribution": "log_normal", "median": "1e-11 m^5/(N*s)", "factor": 2.0}}}),
     (("controller", "sample_time"), "1 ms"),
     (("controller", "output_limits"), ["-50 mA", "50 mA"]),
     (("controller", "pid", "ki"), "0.5 A/(m*s)"),
@@ -356,10 +361,11 @@ def _damage(text: str, rng: random.Random) -> tuple[str, str]:
 
 
 def random_mutant(seed: int, index: int, tune_share: float = 0.1) -> Mutant:
-    """Mutant ``index`` of the campaign ``seed``: a base (appendix 40 %, pressure and acceleration 30 % each),
+    """Mutant ``index`` of the campaign ``seed``: a base (appendix 1/3, pressure and acceleration 1/4 each, the LTI
+    design 1/6),
     one mutation (two or three in a quarter of the cases) or damaged text (5 %), ``tune`` in ``tune_share``."""
     rng = random.Random(f"{seed}:{index}")
-    base = rng.choices(list(FILES), weights=(4, 3, 3))[0]
+    base = rng.choices(list(FILES), weights=(4, 3, 3, 2))[0]
     command = "tune" if rng.random() < tune_share else "analyse"
     data = bases()[base]
     if rng.random() < 0.05:

@@ -196,7 +196,7 @@ def test_random_mutants_are_reproducible_and_cover_every_class():
     assert random_mutant(7, 0).text != random_mutant(8, 0).text
     labels = " ".join(m.label for m in first)
     assert all(f"{kind}:" in labels for kind in Mutator.CLASSES)
-    assert {m.base for m in first} == {"appendix", "pressure", "acceleration"}
+    assert {m.base for m in first} == {"appendix", "pressure", "acceleration", "lti"}
     assert {m.command for m in first} == {"analyse", "tune"}
 
 

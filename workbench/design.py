@@ -754,8 +754,7 @@ def _lti_design(root: _Table, plant_table: _Table, name: str, title: str, descri
     scenario.done()
     for section in SERVO_ONLY:
         if root.has(section):
-            raise DesignFileError(f"{source}: [{section}] varies or simulates a hydraulic servo; an LTI plant "
-                                  "has none")
+            raise root.error(section, f"[{section}] varies or simulates a hydraulic servo; an LTI plant has none")
     tuner = _tuner(root.table("tuner", {}))
     _check_work(source, tuner, None, 1)
     published = tuple(_published(t) for t in root.tables("published", MAX_PUBLISHED))
