@@ -62,6 +62,12 @@ CASES = [
     ("appendix", ("requirements", "supply_pressure"), "10^400 Pa", "requirements.supply_pressure"),
     ("appendix", ("requirements", "supply_pressure"), "9**9**9 Pa", "requirements.supply_pressure"),
     ("appendix", ("published", 8, "unit"), "9**9**9 Pa", "published[8].unit: '9**9**9 Pa': an exponent"),
+    # the LTI plant: coefficients that overflow, servo-only specs, time-domain specs on the exact linear step
+    ("lti", ("plant", "denominator", 0), -1e-320, "plant.denominator: lti_plant.plant"),
+    ("lti", ("plant", "denominator", 1), 1e308, "plant.denominator: gives poles or zeros beyond"),
+    ("lti", ("specs", 1), {"kind": "cavitation", "limit": "1 bar"}, "specs[1].kind: cavitation reads the chamber"),
+    ("lti", ("specs", 1), {"kind": "overshoot", "limit": 0.3}, RUNS),
+    ("lti", ("monte_carlo",), {"draws": 3, "mass": ["1 kg", "2 kg"]}, "monte_carlo: [monte_carlo] varies"),
     ("appendix", ("published", 8, "unit"), "blorps/s", "published[8].unit: cannot read"),
     ("appendix", ("requirements", "supply_pressure"), "1e999 bar", "requirements.supply_pressure"),
     ("appendix", ("requirements", "max_load_force"), 10**400, "requirements.max_load_force"),

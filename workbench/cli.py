@@ -18,6 +18,7 @@ import os
 import re
 import signal
 import sys
+import warnings
 from pathlib import Path
 
 from workbench import __version__
@@ -722,7 +723,10 @@ def main(argv: list[str] | None = None) -> int:
                 sys.stdout.flush()
                 raise
             terminal = Terminal(getattr(arguments, "quiet", False))
-            code = arguments.run(arguments, terminal)
+            # numerical RuntimeWarnings (an overflow the checks then refuse by name) would break the one-line rule
+            with warnings.catch_warnings():
+                warnings.simplefilter("ignore", RuntimeWarning)
+                code = arguments.run(arguments, terminal)
             if _STATE["sigint"]:
                 raise KeyboardInterrupt  # a library caught it and carried on
             sys.stdout.flush()  # a closed pipe shows here, not at the interpreter's exit

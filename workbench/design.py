@@ -724,8 +724,9 @@ def parse_design(data: dict, source: str = "<design>", sha256: str = "") -> Desi
 
 #: ``[plant] kind``: a valve-controlled cylinder (the default) or any LTI system
 PLANT_KINDS = ("valve_controlled", "lti")
-#: the highest order of an LTI plant a design file may give
+#: the highest order of an LTI plant a design file may give, and the largest magnitude of its poles and zeros, rad/s
 MAX_LTI_ORDER = 40
+MAX_LTI_FREQUENCY = 1e12
 #: sections a design with an LTI plant may not have: they vary, size or simulate a hydraulic servo
 SERVO_ONLY = ("monte_carlo", "comparison")
 
@@ -742,6 +743,10 @@ def _lti_design(root: _Table, plant_table: _Table, name: str, title: str, descri
                                        f"{lti.output_labels}): an LTI plant's controller measures position only")
     spec_list = tuple(_spec(t) for t in root.tables("specs", MAX_SPECS))
     _check_loop_points(spec_list, controller, source)
+    for k, spec in enumerate(spec_list):
+        if spec.kind == "cavitation":
+            raise root.error(f"specs[{k}].kind", "cavitation reads the chamber pressures of a hydraulic servo; an LTI "
+                                                 "plant has none")
     scenario = root.table("scenarios", {})
     for key in ("positions", "load_force"):
         if scenario.has(key):
@@ -812,12 +817,18 @@ def _lti(table: _Table):
     except ValueError as error:
         raise table.error("kind", f"not an LTI system: {error}") from error
     table.done()
+    where = {"transfer function": "denominator", "zeros and poles": "poles", "state space": "A"}[given[0]]
     try:
         plant = lti_plant(system)
     except WorkbenchError as error:
-        raise table.error("kind", str(error)) from error
+        raise table.error(where, str(error)) from error
     if plant.nstates > MAX_LTI_ORDER:
         raise table.error("kind", f"order {plant.nstates}; at most {MAX_LTI_ORDER}")
+    with np.errstate(all="ignore"):
+        roots = np.concatenate([plant.poles(), plant.zeros()])
+    if not np.all(np.isfinite(roots)) or np.abs(roots).max(initial=0.0) > MAX_LTI_FREQUENCY:
+        raise table.error(where, f"gives poles or zeros beyond {MAX_LTI_FREQUENCY:g} rad/s in magnitude (largest "
+                                 f"{np.abs(roots).max(initial=0.0):.3g}): the coefficients span too many decades")
     return plant
 
 

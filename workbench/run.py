@@ -146,7 +146,8 @@ def run_design(design: Design, tune: bool, progress: Callable[[str], None] = lam
     analyses = [evidence.analysis for evidence in evidences]
     worst = worst_scenario(verdicts, problem.scenarios)
     # the report's nonlinear step is the certificate's when a time-domain spec asked for it
-    step = evidences[worst].response or problem.scenarios[worst].evidence(controller, simulate_step=True).response
+    step = None if design.servo is None else (  # an LTI plant's step is the linear one the series computes
+        evidences[worst].response or problem.scenarios[worst].evidence(controller, simulate_step=True).response)
     study, study_error = None, None
     if design.monte_carlo is not None:
         progress(f"Monte Carlo check over {design.monte_carlo.draws} random plants")

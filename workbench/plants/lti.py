@@ -11,6 +11,8 @@ per measured unit).
 
 from __future__ import annotations
 
+import warnings
+
 import control
 import numpy as np
 
@@ -49,7 +51,9 @@ def lti_plant(system, drive: str = DRIVE, measured: str = MEASURED) -> control.S
         if not control.isctime(system, strict=False):
             raise ParameterError("plant", repr(system), "a continuous system (dt = 0)", OWNER)
         try:
-            system = control.ss(system)
+            with np.errstate(all="ignore"), warnings.catch_warnings():
+                warnings.simplefilter("ignore", RuntimeWarning)  # an overflow is refused below, by name
+                system = control.ss(system)
         except ValueError as error:  # an improper transfer function has no state-space form
             raise ParameterError("plant", repr(system), f"a proper transfer function ({error})", OWNER) from error
     if not isinstance(system, control.StateSpace):
@@ -60,7 +64,9 @@ def lti_plant(system, drive: str = DRIVE, measured: str = MEASURED) -> control.S
                              "given its sample_time, the plant stays continuous", OWNER)
     matrices = [np.asarray(m, dtype=float) for m in (system.A, system.B, system.C, system.D)]
     if not all(np.all(np.isfinite(m)) for m in matrices):
-        raise ParameterError("plant", repr(system), "finite matrices", OWNER)
+        raise ParameterError("plant", f"a system of order {system.nstates} whose state-space matrices hold inf or "
+                             "NaN", "finite matrices (a leading denominator coefficient near zero makes them "
+                             "overflow)", OWNER)
     if drive in system.input_labels and measured in system.output_labels:
         return system
     if (system.ninputs, system.noutputs) != (1, 1):

@@ -20,6 +20,10 @@ from workbench.errors import ParameterError
 TOLERANCE = 1e-9
 
 
+#: the largest (and the inverse of the smallest non-zero) spec limit: far beyond any servo, and its square is finite
+LIMIT_MAGNITUDE = 1e100
+
+
 @dataclass(frozen=True)
 class Evidence:
     """What the certificate measured for one scenario.
@@ -97,6 +101,9 @@ class Spec:
         low, high = self.valid_range
         if not (isinstance(self.limit, (int, float)) and low < self.limit <= high):
             raise ParameterError("limit", self.limit, f"in ({low:g}, {high:g}] {self.unit}", type(self).__name__)
+        if not 1.0 / LIMIT_MAGNITUDE <= abs(self.limit) <= LIMIT_MAGNITUDE and self.limit != 0:
+            raise ParameterError("limit", self.limit, f"of magnitude {1.0 / LIMIT_MAGNITUDE:g} to {LIMIT_MAGNITUDE:g} "
+                                 f"{self.unit} (its square enters the tuner's proxies)", type(self).__name__)
 
     def measure(self, evidence: Evidence) -> float:
         """The physical value from the certified evidence."""

@@ -35,10 +35,11 @@ class OvershootSpec(Spec):
     """Step overshoot ≤ ``limit`` (fraction of the step, e.g. 0.05).
 
     Proxy: every sample of the linear step rollout (trapezoidal, 400 steps over
-    ``horizon`` s) stays below ``(1 + limit)`` of the step.
+    ``horizon`` s; by default the certificate's step duration, so that the proxy sees the loop's own time
+    scale) stays below ``(1 + limit)`` of the step.
     """
 
-    horizon: float = 1.0
+    horizon: float | None = None
 
     kind: ClassVar[str] = "overshoot"
     unit: ClassVar[str] = ""
@@ -49,7 +50,10 @@ class OvershootSpec(Spec):
         return _metrics(evidence).overshoot
 
     def proxy(self, loop, evidence: Evidence) -> Proxy:
-        positions = loop.step_rollout(1.0, self.horizon, 400)
+        horizon = self.horizon
+        if horizon is None:
+            horizon = float(evidence.response.time[-1]) if evidence.response is not None else 1.0
+        positions = loop.step_rollout(1.0, horizon, 400)
         return Proxy(inequalities=[(ca.vertcat(*positions[::4]) - 1.0) / self.limit - 1.0])
 
 

@@ -240,6 +240,15 @@ class CasadiTuner:
             self._rounds(problem, initial, evidences, loops, tally)
         passing = [c for c in tally.candidates if self._kept(c.verdicts)]
         if not passing:
+            # the rounds start on the gain ray, at the margins: a start that already meets every hard spec (a
+            # time-domain spec the gain ray overshoots) proves the specs feasible, so tune from it before any talk
+            # of infeasibility
+            given = self._certified(problem, start)
+            tally.candidates.append(given)
+            if self._kept(given.verdicts):
+                self._rounds(problem, start, given.evidences, loops, tally)
+                passing = [c for c in tally.candidates if self._kept(c.verdicts)]
+        if not passing:
             return self._infeasible(problem, tally, start, clock, loops)
         return self._success(problem, min(passing, key=lambda c: c.objective), tally, clock)
 
@@ -435,9 +444,11 @@ class CasadiTuner:
         return problem.controller.with_values(dict(zip(names, map(float, values))))
 
     def _certified(self, problem: TuningProblem, values: np.ndarray) -> _Candidate:
-        """A design no NLP produced, certified (its objective unknown: infinite)."""
+        """A design no NLP produced, certified; its objective is the certified −(worst K_v) for the loop-gain
+        objective, unknown (infinite) for the others."""
         evidences = problem.evidences(self._controller(problem, values))
-        return _Candidate(math.inf, values, problem.certify(self._controller(problem, values), evidences), (),
+        objective = (-min(e.analysis.K_v for e in evidences) if problem.objective.kind == "loop_gain" else math.inf)
+        return _Candidate(objective, values, problem.certify(self._controller(problem, values), evidences), (),
                           evidences)
 
     @staticmethod
@@ -463,10 +474,14 @@ class CasadiTuner:
                              and v.normalized >= 1.0 - ACTIVE_TOLERANCE)
             bounds = self._at_bounds(problem, candidate.values)
             held = _names(v for v in verdicts if v.hard and v.kind in SAFETY) or ("closed-loop stability",)
-            message = (f"infeasible: the hard specs cannot all be met; the best compromise keeps the stability margins "
-                       f"({', '.join(held)}) and violates {described}; "
-                       + (f"at the edge, limited by {', '.join(limited + tuple(bounds))}" if limited or bounds else
-                          "no margin or parameter bound is active there, so it may not be the edge"))
+            if limited or bounds:
+                message = (f"infeasible: the hard specs cannot all be met; the best compromise keeps the stability "
+                           f"margins ({', '.join(held)}) and violates {described}; at the edge, limited by "
+                           f"{', '.join(limited + tuple(bounds))}")
+            else:  # nothing holds it back: the specs may be feasible and the proxies too coarse to find the design
+                message = (f"infeasible: no design meeting every hard spec was found; the best compromise keeps the "
+                           f"stability margins ({', '.join(held)}) and violates {described}; no margin or parameter "
+                           "bound is active there, so it may not be the edge (try other starts: tuner.multistart)")
         else:
             limited, bounds = (), []
             lost = _names(v for v in verdicts if v.hard and not v.passed

@@ -13,10 +13,11 @@ import math
 from dataclasses import asdict, dataclass, field
 
 import control
+import numpy as np
 
 from workbench.analysis.closed_loop import LoopAnalysis, analyse_loop, analyse_plant_loop
 from workbench.analysis.references import Constant, Step
-from workbench.analysis.simulation import simulate
+from workbench.analysis.simulation import TimeResponse, simulate
 from workbench.controllers.servo_controller import ServoController
 from workbench.errors import ParameterError
 from workbench.plants.base import OperatingPoint
@@ -90,14 +91,41 @@ class Scenario:
         """The certificate: exact analysis (without the stabilised mode, which no spec reads), and the
         nonlinear test step when asked for."""
         analysis = analyse_plant_loop(self.linear_plant(), controller)
-        if not simulate_step or self.servo is None:
+        if not simulate_step:
             return Evidence(analysis=analysis)
+        if self.servo is None:  # an LTI plant is its own model: its step is the exact linear one
+            return Evidence(analysis=analysis, response=linear_step(analysis, self.step, self.duration),
+                            step=(0.0, self.step))
         start = float(self.point.state[0])
         load = float(self.point.input[1])
         response = simulate(self.servo, controller, Step(self.step, initial=start), self.duration,
                             load_force=Constant(load), initial=self.point)
         return Evidence(analysis=analysis, response=response, step=(start, start + self.step),
                         rated_current=self.servo.valve.rated_current)
+
+
+#: samples of an LTI plant's certified step (a sampled loop's are its own samples)
+LINEAR_STEP_SAMPLES = 2001
+
+
+def linear_step(analysis: LoopAnalysis, size: float, duration: float) -> TimeResponse:
+    """The closed loop's response to a reference step of ``size`` over ``duration`` s, exact for a linear plant
+    (:func:`control.forced_response`), as a :class:`TimeResponse`: the plant's outputs and the controller's current."""
+    system = analysis.loop.system
+    dt = float(system.dt) if system.dt not in (None, 0, True) else 0.0
+    times = np.arange(0.0, duration + dt / 2, dt) if dt else np.linspace(0.0, duration, LINEAR_STEP_SAMPLES)
+    inputs = np.vstack([np.full(times.size, size), np.zeros(times.size)])
+    response = control.forced_response(system, T=times, U=inputs)
+    outputs = np.atleast_2d(response.outputs).T
+    names = list(system.output_labels)
+    current = outputs[:, names.index("current")]
+    plant_outputs = [name for name in names if name != "current"]
+    return TimeResponse(time=np.asarray(response.time), states=np.atleast_2d(response.states).T,
+                        controller_states=np.zeros((times.size, 0)),
+                        inputs=np.column_stack([current, np.zeros(times.size)]),
+                        outputs=outputs[:, [names.index(name) for name in plant_outputs]],
+                        reference=inputs[0], state_names=tuple(system.state_labels),
+                        output_names=tuple(plant_outputs))
 
 
 @dataclass(frozen=True)
