@@ -92,3 +92,20 @@ def test_python_control_systems_are_plants(plant):
     """The issue's two crashes: a TransferFunction (no attribute 'A') and an unnamed ss ('current' not in list)."""
     analysis = Scenario(name="lag", plant=plant).analyse(ServoController(pid=PID(kp=0.5)))
     assert analysis.gain_margin.value_db == pytest.approx(20 * np.log10(8.0 / 0.5), rel=1e-9)  # critical gain 8
+
+
+def test_time_domain_specs_on_an_lti_plant_tune_to_a_certified_pass(tmp_path):
+    """Overshoot ≤ 20 % and settling ≤ 20 s beside the margins: certified on the exact linear step, and the tuner
+    finds a design (the margin-limited gain ray overshoots; it then tunes from the given start too). Independent
+    check by python-control's step_info on the same closed loop."""
+    text = LAG.read_text(encoding="utf-8").replace("[scenarios]", '[[specs]]\nkind = "overshoot"\nlimit = 0.2\n\n'
+                                                   '[[specs]]\nkind = "settling_time"\nlimit = "20 s"\n\n[scenarios]')
+    design = tmp_path / "lag.toml"
+    design.write_text(text, encoding="utf-8")
+    assert main(["tune", str(design), "-o", str(tmp_path / "out"), "--quiet", "--no-advice"]) == 0
+    results = json.loads((tmp_path / "out" / "results.json").read_text())
+    values = {p["name"]: p["value"] for p in results["controller"]["parameters"]}
+    closed = control.feedback(control.tf([values["pid.kp"], values["pid.ki"]], [1.0, 0.0])
+                              * control.tf([1.0], [1.0, 3.0, 3.0, 1.0]))
+    info = control.step_info(closed, T=np.linspace(0.0, 30.0, 6001), SettlingTimeThreshold=0.02)
+    assert info["Overshoot"] <= 20.0 + 1e-6 and info["SettlingTime"] <= 20.0

@@ -236,8 +236,13 @@ class CasadiTuner:
         tally = _Tally()
         loops = _Loops(problem, start)  # any reference point serves every start
         for initial in starts:
-            initial, evidences = self._on_gain_ray(problem, initial, loops)
-            self._rounds(problem, initial, evidences, loops, tally)
+            moved, evidences = self._on_gain_ray(problem, initial, loops)
+            self._rounds(problem, moved, evidences, loops, tally)
+            if moved is not initial and problem.needs_simulation and not any(
+                    self._kept(c.verdicts) for c in tally.candidates):
+                # the gain ray sits on the margins, where a time-domain spec (overshoot, settling) may already fail
+                # and its rollout proxy give the NLP no way back: try the start as given too
+                self._rounds(problem, initial, None, loops, tally)
         passing = [c for c in tally.candidates if self._kept(c.verdicts)]
         if not passing:
             # the rounds start on the gain ray, at the margins: a start that already meets every hard spec (a
