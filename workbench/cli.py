@@ -597,8 +597,10 @@ def build_parser() -> argparse.ArgumentParser:
                         help="print the version and exit")
     commands = parser.add_subparsers(dest="command", required=True, title="commands", metavar="COMMAND")
     for name, help_text, tune in (("tune", "size (if requirements are given), tune, certify, write the report", True),
-                                  ("analyse", "certify the design with its given gains and write the report", False)):
-        command = commands.add_parser(name, help=help_text, description=help_text[0].upper() + help_text[1:] + ".")
+                                  ("analyse", "certify the design with its given gains and write the report "
+                                              "(also spelt analyze)", False)):
+        command = commands.add_parser(name, help=help_text, description=help_text[0].upper() + help_text[1:] + ".",
+                                      aliases=["analyze"] if name == "analyse" else [])
         command.add_argument("design", help="TOML design file (see designs/rydberg_appendix1.toml)")
         command.add_argument("-o", "--output", metavar="DIR",
                              help="report folder for index.html and results.json (default reports/<design name>/); "

@@ -268,6 +268,10 @@ class Design:
             raise DesignFileError(f"{self.source}: {error}") from error
 
 
+#: design-file keys accepted in a second spelling (American beside the British of the textbook), → the key read
+KEY_ALIASES = {"center_leakage": "centre_leakage"}
+
+
 def closest(word, choices, cutoff: float = 0.6) -> str | None:
     """The choice closest to a misspelt ``word`` (difflib, case ignored), or ``None``."""
     if not isinstance(word, str):
@@ -311,11 +315,20 @@ class _Table:
     def __init__(self, data, path: str, source: str, bare: dict | None = None):
         if not isinstance(data, dict):
             raise DesignFileError(f"{source}: {path or 'the file'} must be a table, got {type(data).__name__}")
+        self.written: dict[str, str] = {}  # a key read under its other spelling → the spelling the file used
+        for alias, name in KEY_ALIASES.items():
+            if alias in data:
+                if name in data:
+                    raise DesignFileError(f"{source}: {f'{path}.' if path else ''}{alias}: give {alias} or {name}, "
+                                          "not both (they are one key, spelt two ways)")
+                data = {name if key == alias else key: value for key, value in data.items()}
+                self.written[name] = alias
         self.data, self.path, self.source, self.used = data, path, source, set()
         self.expected: set[str] = set()  # valid keys not read yet: never suggested for a missing one
         self.bare = {} if bare is None else bare
 
     def key(self, name: str) -> str:
+        name = self.written.get(name, name)
         return f"{self.path}.{name}" if self.path else name
 
     def error(self, name: str, message: str) -> DesignFileError:

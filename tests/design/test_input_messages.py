@@ -231,3 +231,24 @@ def test_an_unusual_bare_number_warns_with_the_hint():
     parsed = parse_design(design(changes=[(("plant", "supply_pressure"), 5e5)], plant=True), "ok.toml")
     assert any(w.startswith("plant.supply_pressure = 5e+05 Pa is unusual") and "bare numbers are SI" in w
                for w in parsed.warnings), parsed.warnings
+
+
+def test_american_spellings_are_accepted_beside_the_books(tmp_path):
+    """`center_leakage` reads as `centre_leakage`; both at once are refused by name; `workbench analyze` is
+    `workbench analyse`."""
+    import tomllib
+    from pathlib import Path
+
+    from workbench.cli import main
+    from workbench.design import parse_design
+    path = Path(__file__).parents[2] / "designs" / "rydberg_appendix1_pressure_feedback.toml"
+    text = path.read_text(encoding="utf-8")
+    british = parse_design(tomllib.loads(text))
+    american = parse_design(tomllib.loads(text.replace("centre_leakage", "center_leakage")))
+    assert american.servo.valve.centre_leakage == british.servo.valve.centre_leakage == pytest.approx(0.6e-11)
+    both = text.replace('centre_leakage = "0.6e-11 m^5/(N*s)"',
+                        'centre_leakage = "0.6e-11 m^5/(N*s)"\ncenter_leakage = "0.6e-11 m^5/(N*s)"')
+    with pytest.raises(Exception, match="requirements.center_leakage: give center_leakage or centre_leakage"):
+        parse_design(tomllib.loads(both))
+    assert main(["analyze", str(path), "-o", str(tmp_path / "report"), "--quiet", "--no-advice"]) in (0, 1)
+    assert (tmp_path / "report" / "results.json").exists()
