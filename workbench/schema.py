@@ -21,6 +21,7 @@ from workbench.design import (
     DYNAMICS,
     FEEDBACKS,
     FEEDFORWARDS,
+    KEY_ALIASES,
     MAX_CONTENDERS,
     MAX_HORIZON,
     MAX_LTI_ORDER,
@@ -63,7 +64,9 @@ def integer(minimum: int = 0, maximum: int = MAX_SEED) -> dict:
 
 
 def table(properties: dict, required=()) -> dict:
-    """A TOML table with exactly these keys (the required ones first in ``required``)."""
+    """A TOML table with exactly these keys (the required ones first in ``required``) and their second spellings
+    (:data:`~workbench.design.KEY_ALIASES`)."""
+    properties = {**properties, **{alias: properties[name] for alias, name in KEY_ALIASES.items() if name in properties}}
     block = {"type": "object", "properties": properties, "additionalProperties": False}
     if required:
         block["required"] = list(required)
