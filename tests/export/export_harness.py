@@ -26,7 +26,7 @@ def as_json(results: dict) -> dict:
 
 
 def results_of(path: Path, tune: bool) -> dict:
-    return as_json(run_design(load_design(path), tune=tune))
+    return as_json(run_design(load_design(path), tune=tune, advice=False))  # remedies do not touch the export
 
 
 def variant(folder: Path, base: Path, name: str, pid: dict, controller: dict, feedforward=None, feedbacks=None,
