@@ -610,3 +610,23 @@ def test_the_design_script_writes_the_report_pair(tmp_path, capsys):
     assert written["loop"]["K_v"] == pytest.approx(results["loop"]["K_v"]) and not written["passed"]
     page = (tmp_path / "scripted" / "index.html").read_text()
     assert page.startswith("<!DOCTYPE html>") and "Ways forward" in page
+
+
+def test_the_tradeoff_front_passes_through_the_books_design(capsys):
+    """Appendix 1, P control: static stiffness against gain margin. The front passes through the book's design
+    (6 dB, 4.0e6 N/m) and shows that 5e6 N/m needs the margin cut to about 4 dB (S = K_v·A_p²/K_ce)."""
+    assert main(["tradeoff", str(APPENDIX), "--spec", "gain_margin", "--limits", "4", "5", "6 dB", "8",
+                 "--measure", "static_stiffness", "--json", "--quiet"]) == 0
+    rows = json.loads(capsys.readouterr().out)
+    stiffness = [row["measured"]["static_stiffness"] for row in rows]
+    assert [row["limit"] for row in rows] == [4.0, 5.0, 6.0, 8.0] and all(row["success"] for row in rows)
+    assert stiffness[2] == pytest.approx(4.0e6, rel=0.01) and stiffness[0] > 5e6 > stiffness[1]
+    assert all(a > b for a, b in zip(stiffness, stiffness[1:]))  # more margin, less stiffness
+    assert [row["measured"]["gain_margin"] for row in rows] == pytest.approx([4.0, 5.0, 6.0, 8.0], abs=1e-3)
+
+
+def test_a_tradeoff_of_an_unknown_spec_is_refused(capsys):
+    assert main(["tradeoff", str(APPENDIX), "--spec", "gain_margn", "--limits", "6"]) == 2
+    assert "did you mean 'gain_margin'" in capsys.readouterr().err
+    assert main(["tradeoff", str(APPENDIX), "--spec", "phase_margin", "--limits", "45"]) == 2
+    assert "one of the design's specs" in capsys.readouterr().err

@@ -518,6 +518,46 @@ def command_report(arguments, terminal: Terminal) -> int:
 LIST_TOPICS = ("plants", "controllers", "specs", "comparison")
 
 
+#: the most points of a `workbench tradeoff` sweep (each a tune)
+MAX_TRADEOFF_POINTS = 50
+
+
+def command_tradeoff(arguments, terminal: Terminal) -> int:
+    """``tradeoff``: :func:`workbench.run.tradeoff_front`, printed as a table (or JSON)."""
+    from workbench import specs
+    from workbench.design import load_design
+    from workbench.run import tradeoff_front
+    from workbench.serialization import finite_json
+    from workbench.units import UnitError, to_si
+    design = load_design(arguments.design)
+    cls = specs.SPECS.get(arguments.spec)
+    if cls is None:
+        raise DesignFileError(f"--spec {arguments.spec!r}: not a spec kind{did_you_mean(arguments.spec, specs.SPECS)}")
+    if len(arguments.limits) > MAX_TRADEOFF_POINTS:
+        raise DesignFileError(f"--limits: {len(arguments.limits)} points; at most {MAX_TRADEOFF_POINTS}")
+    limits = []
+    for text in arguments.limits:
+        try:
+            limits.append(to_si(float(text) if _is_number(text) else text, cls.unit))
+        except UnitError as error:
+            raise DesignFileError(f"--limits {text!r}: {error}") from error
+    terminal.progress(f"tuning {len(limits)} point(s) of {arguments.spec}")
+    rows = tradeoff_front(design, arguments.spec, limits, arguments.measure)
+    if arguments.json:
+        terminal.out(json.dumps(finite_json(rows), indent=1, ensure_ascii=False))
+        return 0
+    kinds = [kind for kind in rows[0]["measured"] if kind != "closed_loop_stable"] if rows else []
+    lines = [f"{design.name}: {arguments.spec} limit swept" + (f", {arguments.measure} traced" if arguments.measure
+                                                              else ""),
+             "  " + "  ".join(f"{name:>16s}" for name in [f"{arguments.spec} limit", "met", "K_v", *kinds])]
+    for row in rows:
+        cells = [_number(row["limit"]), "yes" if row["success"] else "no", _number(row["K_v"]),
+                 *(_number(row["measured"][kind]) for kind in kinds)]
+        lines.append("  " + "  ".join(f"{cell:>16s}" for cell in cells))
+    terminal.out("\n".join(lines))
+    return 0
+
+
 def command_schema(arguments, terminal: Terminal) -> int:
     """``schema``: the JSON Schema of design files (:mod:`workbench.schema`)."""
     from workbench.schema import design_schema
@@ -659,6 +699,19 @@ def build_parser() -> argparse.ArgumentParser:
                          help="the models (class, design-file table and kind, parameters with units) and specs as JSON")
     listing.add_argument("--quiet", action="store_true", help="accepted for symmetry: list prints no progress")
     listing.set_defaults(run=command_list)
+    front = commands.add_parser(
+        "tradeoff", help="what the plant allows: one spec's limit swept, another spec's certified value traced",
+        description="Sweep the limit of one of the design's specs (each point a certified tune from the previous "
+                    "one) and print the certified value of every spec at each point, with the --measure spec set "
+                    "aside (soft) so that its values trace the front, e.g. static stiffness against gain margin.")
+    front.add_argument("design", help="TOML design file")
+    front.add_argument("--spec", required=True, help="the spec kind whose limit is swept, e.g. gain_margin")
+    front.add_argument("--limits", required=True, nargs="+", metavar="LIMIT",
+                       help="the limits, in the spec's unit or with one (\"6 dB\", \"45 deg\"); at most 50")
+    front.add_argument("--measure", help="the spec kind set aside and traced, e.g. static_stiffness")
+    front.add_argument("--json", action="store_true", help="print the points as JSON")
+    front.add_argument("--quiet", action="store_true", help=QUIET)
+    front.set_defaults(run=command_tradeoff)
     schema = commands.add_parser("schema", help="print the JSON Schema of design files",
                                  description="Print the JSON Schema (draft 2020-12) of design files, built from the "
                                              "loader's own tables: every key with its type, units, kinds and "

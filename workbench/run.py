@@ -205,6 +205,41 @@ def run_and_report(design: Design, folder=None, tune: bool = True, advice: bool 
     return results
 
 
+def tradeoff_front(design: Design, kind: str, limits, measure: str | None = None) -> list[dict]:
+    """What the plant allows: the limit of the spec ``kind`` swept over ``limits`` (each a certified tune from the
+    previous point, :func:`workbench.tuning.studies.tradeoff`), with the specs of the kind ``measure`` set aside so
+    that their certified values trace the front against it.
+
+    Returns
+    -------
+    list of dict
+        Per limit: ``limit``, ``success`` (every remaining hard spec certified met), ``values`` (tuned parameters),
+        ``K_v`` (worst scenario) and ``measured``: the worst certified value of every spec kind, ``measure``'s
+        included (its spec taken as a soft, unconstrained one).
+    """
+    from workbench.errors import ParameterError
+    from workbench.tuning.studies import tradeoff
+    problem = design.problem()
+    kinds = {spec.kind for spec in problem.specs}
+    if kind not in kinds or (measure is not None and measure not in kinds):
+        missing = kind if kind not in kinds else measure
+        raise ParameterError("spec", missing, f"one of the design's specs {sorted(kinds)}", "tradeoff")
+    swept = dataclasses.replace(problem, specs=tuple(
+        dataclasses.replace(spec, hard=False) if spec.kind == measure else spec for spec in problem.specs))
+    rows = []
+    for point in tradeoff(swept, kind, limits):
+        verdicts = point.result.verdicts
+        measured = {}
+        for verdict in verdicts:
+            if verdict.kind not in measured or verdict.normalized > measured[verdict.kind][1]:
+                measured[verdict.kind] = (verdict.value, verdict.normalized)
+        controller = problem.controller.with_values(point.result.values)
+        k_v = min(evidence.analysis.K_v for evidence in problem.evidences(controller))
+        rows.append({"limit": point.limit, "success": point.success, "values": dict(point.result.values), "K_v": k_v,
+                     "measured": {name: value for name, (value, _) in measured.items()}})
+    return rows
+
+
 def worst_scenario(verdicts, scenarios: tuple[Scenario, ...]) -> int:
     """Index of the scenario closest to failing (or failing most): the largest normalized hard verdict."""
     def severity(scenario: Scenario) -> float:
