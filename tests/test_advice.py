@@ -19,7 +19,11 @@ def appendix1():
 
 @pytest.fixture(scope="module")
 def remedies(appendix1):
-    return {remedy.change: remedy for remedy in advise(appendix1, appendix1.controller)}
+    return {remedy.change: remedy for remedy in advise(appendix1, appendix1.controller, _point(appendix1))}
+
+
+def _point(design):
+    return design.problem().scenarios[0].point
 
 
 def test_appendix1_gets_the_books_path(remedies):
@@ -43,7 +47,7 @@ def test_a_passing_remedy_passes_when_certified_afresh(appendix1, remedies):
     """Attack the verdict: the acceleration-feedback remedy's tuned gains, put into a fresh copy of the changed
     design, meet every hard spec by the design's own certificate."""
     remedy = remedies["add acceleration feedback"]
-    structure = next(c for change, c in _structures(appendix1, appendix1.controller)
+    structure = next(c for change, c in _structures(appendix1, appendix1.controller, _point(appendix1))
                      if change == "add acceleration feedback")
     design = dataclasses.replace(appendix1, controller=structure.with_values(remedy.values))
     verdicts = design.problem().certify(design.controller)

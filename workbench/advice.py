@@ -21,14 +21,16 @@ from dataclasses import dataclass
 from workbench.controllers import AccelerationFeedback, PressureFeedback, ServoController
 from workbench.design import Design
 from workbench.errors import WorkbenchError
+from workbench.plants.base import OperatingPoint
 from workbench.specs.base import Verdict
 from workbench.tuning.casadi_tuner import CasadiTuner
+from workbench.tuning.distributions import with_values
 
 #: plant changes tried: (description, servo path, factor)
 PLANT_CHANGES = (
-    ("bulk modulus ×1.5 (de-aerated oil, stiffer lines)", ("fluid", "bulk_modulus"), 1.5),
-    ("piston area ×1.3", ("actuator", "piston_area"), 1.3),
-    ("valve centre leakage K_c0 ×0.5", ("valve", "centre_leakage"), 0.5),
+    ("bulk modulus ×1.5 (de-aerated oil, stiffer lines)", "fluid.bulk_modulus", 1.5),
+    ("piston area ×1.3", "actuator.piston_area", 1.3),
+    ("valve centre leakage K_c0 ×0.5", "valve.centre_leakage", 0.5),
 )
 #: the range of a proposed gain around its start, as (low, high) factors
 GAIN_RANGE = (1e-2, 1e3)
@@ -65,18 +67,18 @@ class Remedy:
         return tuple(f"{v.kind} @ {v.scenario}" for v in self.verdicts if v.hard and not v.passed)
 
 
-def _scaled(servo, path: tuple[str, str], factor: float):
-    """``servo`` with the parameter at ``path`` (component, field) multiplied by ``factor``."""
-    component = getattr(servo, path[0])
-    changed = dataclasses.replace(component, **{path[1]: getattr(component, path[1]) * factor})
-    return dataclasses.replace(servo, **{path[0]: changed})
+def _scaled(servo, path: str, factor: float):
+    """``servo`` with the parameter at ``path`` (``"fluid.bulk_modulus"``) multiplied by ``factor``."""
+    value = servo
+    for part in path.split("."):
+        value = getattr(value, part)
+    return with_values(servo, {path: value * factor})
 
 
-def _structures(design: Design, controller: ServoController) -> list[tuple[str, ServoController]]:
-    """The stabilizing structures the controller lacks, each with a start and bounds scaled from the plant at the
-    first position and the present proportional gain (see the module docstring)."""
-    scenario = design.problem().scenarios[0]
-    plant = design.servo.characteristics(scenario.point)
+def _structures(design: Design, controller: ServoController, point: OperatingPoint) -> list[tuple[str, ServoController]]:
+    """The stabilizing structures the controller lacks, each with a start and bounds scaled from the plant at
+    ``point`` (the first position's) and the present proportional gain (see the module docstring)."""
+    plant = design.servo.characteristics(point)
     pid, kinds = controller.pid, {type(element) for element in controller.feedbacks}
     kp = max(pid.kp, 1e-12)
     low, high = GAIN_RANGE
@@ -114,7 +116,7 @@ def _tuned(design: Design, kind: str, change: str) -> Remedy:
                   result.message)
 
 
-def advise(design: Design, controller: ServoController,
+def advise(design: Design, controller: ServoController, point: OperatingPoint,
            progress: Callable[[str], None] = lambda message: None) -> tuple[Remedy, ...]:
     """Every remedy of :data:`PLANT_CHANGES` and :func:`_structures`, re-tuned from ``controller`` (the failing
     design's gains) and certified.
@@ -125,12 +127,14 @@ def advise(design: Design, controller: ServoController,
         The failing design (its specs, positions and tuner settings are kept).
     controller : ServoController
         Its controller with the failing gains, the start of every re-tune.
+    point : OperatingPoint
+        The design's first operating point (the structures' gains are scaled from the plant there).
     """
     start = dataclasses.replace(design, controller=controller)
     candidates = [("plant", change, dataclasses.replace(start, servo=_scaled(design.servo, path, factor)))
                   for change, path, factor in PLANT_CHANGES]
     candidates += [("structure", change, dataclasses.replace(start, controller=changed))
-                   for change, changed in _structures(design, controller)]
+                   for change, changed in _structures(design, controller, point)]
     remedies = []
     for k, (kind, change, changed) in enumerate(candidates, 1):
         progress(f"advice {k}/{len(candidates)}: {change}, re-tuned and certified")

@@ -12,7 +12,6 @@ from __future__ import annotations
 
 import argparse
 import dataclasses
-import difflib
 import json
 import os
 import re
@@ -27,6 +26,7 @@ from workbench.errors import (
     ImplausibleResultError,
     ResultsError,
     WorkbenchError,
+    did_you_mean,
 )
 
 
@@ -240,19 +240,6 @@ def _clean_interrupted_writes() -> None:
             pass
 
 
-def did_you_mean(word, choices) -> str:
-    """``"; did you mean 'X'?"`` for the choice closest to a misspelt ``word`` (difflib), or ``""``.
-
-    Examples
-    --------
-    >>> did_you_mean("spec", ["plants", "specs"]), did_you_mean("zzz", ["plants"])
-    ("; did you mean 'specs'?", '')
-    """
-    names = {str(choice).lower(): str(choice) for choice in choices}
-    close = difflib.get_close_matches(str(word).lower(), list(names), n=1)
-    return f"; did you mean {names[close[0]]!r}?" if close else ""
-
-
 def _number(value) -> str:
     """4 significant digits; the JSON strings "inf"/"nan" as they are, "—" for a measure not defined (None)."""
     return "—" if value is None else value if isinstance(value, str) else f"{value:.4g}"
@@ -338,10 +325,8 @@ def command_run(arguments, terminal: Terminal, tune: bool) -> int:
     beside the design's own (:mod:`workbench.plants.sanity`) in the results, the report and on stderr. A solver
     that gives up on the design's numbers is bad input naming the file and the section it was running."""
     from workbench.design import load_design
-    from workbench.plausibility import implausible_numbers
     from workbench.report.folder import check_output_folder
-    from workbench.run import run_design
-    from workbench.serialization import finite_json
+    from workbench.run import certified_results
     design = load_design(arguments.design)
     directory = Path(arguments.output) if arguments.output else Path("reports") / design.name
     check_output_folder(directory)
@@ -354,18 +339,11 @@ def command_run(arguments, terminal: Terminal, tune: bool) -> int:
         stage.append(message)
         terminal.progress(message)
     try:
-        results = finite_json(run_design(design, tune=tune, progress=progress, advice=not arguments.no_advice))
-    except DesignFileError:
+        results = certified_results(design, tune, progress, advice=not arguments.no_advice)
+    except (DesignFileError, ImplausibleResultError):
         raise
     except WorkbenchError as error:  # a solver that gave up on this design's numbers: name the file and the section
         raise DesignFileError(f"{design.source}: {_stage_key(stage[-1] if stage else '')}: {error}") from error
-    implausible = implausible_numbers(results)
-    if implausible and results["passed"]:
-        raise ImplausibleResultError(f"{design.source}: the run would pass on {implausible[0]}"
-                                     f"{f' (and {len(implausible) - 1} more)' if len(implausible) > 1 else ''}; "
-                                     "no verdict rests on such a number, so nothing is certified: check the "
-                                     "magnitudes of the plant")
-    results["warnings"] = [*design.warnings, *(f"{line} (the analysis broke down here)" for line in implausible)]
     _write_design_report(results, directory, terminal)
     for warning in results["warnings"]:
         terminal.warn(warning)
@@ -528,19 +506,13 @@ def command_tradeoff(arguments, terminal: Terminal) -> int:
     from workbench.design import load_design
     from workbench.run import tradeoff_front
     from workbench.serialization import finite_json
-    from workbench.units import UnitError, to_si
     design = load_design(arguments.design)
     cls = specs.SPECS.get(arguments.spec)
     if cls is None:
         raise DesignFileError(f"--spec {arguments.spec!r}: not a spec kind{did_you_mean(arguments.spec, specs.SPECS)}")
     if len(arguments.limits) > MAX_TRADEOFF_POINTS:
         raise DesignFileError(f"--limits: {len(arguments.limits)} points; at most {MAX_TRADEOFF_POINTS}")
-    limits = []
-    for text in arguments.limits:
-        try:
-            limits.append(to_si(float(text) if _is_number(text) else text, cls.unit))
-        except UnitError as error:
-            raise DesignFileError(f"--limits {text!r}: {error}") from error
+    limits = [_quantity_argument("--limits", text, cls.unit) for text in arguments.limits]
     terminal.progress(f"tuning {len(limits)} point(s) of {arguments.spec}")
     rows = tradeoff_front(design, arguments.spec, limits, arguments.measure)
     if arguments.json:
@@ -568,20 +540,24 @@ def command_schema(arguments, terminal: Terminal) -> int:
 def command_export(arguments, terminal: Terminal) -> int:
     """``export``: the designed controller as a parameter sheet (csv, json) or its sampled law (c, st)."""
     from workbench.export import write_export
-    from workbench.units import to_si
-    sample_time = None if arguments.sample_time is None else to_si(
-        float(arguments.sample_time) if _is_number(arguments.sample_time) else arguments.sample_time, "s")
+    sample_time = (None if arguments.sample_time is None
+                   else _quantity_argument("--sample-time", arguments.sample_time, "s"))
     for path in write_export(Path(arguments.results), arguments.format, Path(arguments.output), sample_time):
         terminal.progress(f"wrote {path}")
     return 0
 
 
-def _is_number(text: str) -> bool:
+def _quantity_argument(option: str, text: str, unit: str) -> float:
+    """A command-line quantity in SI: a bare number is SI (as in a design file), else a string with a unit."""
+    from workbench.units import UnitError, to_si
     try:
-        float(text)
+        number = float(text)
     except ValueError:
-        return False
-    return True
+        number = None
+    try:
+        return to_si(text if number is None else number, unit)
+    except UnitError as error:
+        raise DesignFileError(f"{option} {text!r}: {error}") from error
 
 
 def command_list(arguments, terminal: Terminal) -> int:

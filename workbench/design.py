@@ -12,7 +12,6 @@ See ``designs/rydberg_appendix1.toml`` for a complete example.
 from __future__ import annotations
 
 import dataclasses
-import difflib
 import hashlib
 import math
 import tomllib
@@ -24,7 +23,7 @@ import numpy as np
 
 from workbench import controllers, plants, specs
 from workbench.analysis.closed_loop import loop_points
-from workbench.errors import DesignFileError, ParameterError, WorkbenchError, shown
+from workbench.errors import DesignFileError, ParameterError, WorkbenchError, closest, did_you_mean, shown
 from workbench.plants import sanity
 from workbench.plants.lti import lti_plant
 from workbench.plants.sanity import check_servo
@@ -33,6 +32,7 @@ from workbench.sizing import (
     PositionServoSizing,
     size_position_servo,
 )
+from workbench.tuning.distributions import KINDS, Distribution
 from workbench.tuning.problem import Objective, Scenario, TuningProblem
 from workbench.units import UnitError, check_unit, to_si
 
@@ -70,6 +70,21 @@ UNITS = {
     controllers.PreFilter: {"bandwidth": "rad/s", "damping": ""},
 }
 UNITS[plants.ThreeWayValve] = UNITS[plants.FourWayValve]
+#: the servo's own fields (read by the [plant] loader apart, its parts through UNITS above)
+UNITS[plants.ValveControlledServo] = {"supply_pressure": "Pa", "transducer_gain": "V/m", "amplifier_gain": "A/V"}
+
+
+def parameter_units(obj, path: str = "") -> dict[str, str]:
+    """``{"valve.rated_flow": "m^3/s", ...}``: the SI unit of every parameter of ``obj`` (a servo or a part) that
+    :data:`UNITS` knows, by its path."""
+    units = {}
+    for field in dataclasses.fields(obj):
+        value, key = getattr(obj, field.name), f"{path}.{field.name}" if path else field.name
+        if dataclasses.is_dataclass(value):
+            units.update(parameter_units(value, key))
+        elif field.name in UNITS.get(type(obj), {}):
+            units[key] = UNITS[type(obj)][field.name]
+    return units
 
 VALVES = {"four_way": plants.FourWayValve, "three_way": plants.ThreeWayValve}
 DYNAMICS = {"static": plants.StaticValve, "first_order": plants.FirstOrderValve,
@@ -270,29 +285,6 @@ class Design:
 
 #: design-file keys accepted in a second spelling (American beside the British of the textbook), → the key read
 KEY_ALIASES = {"center_leakage": "centre_leakage"}
-
-
-def closest(word, choices, cutoff: float = 0.6) -> str | None:
-    """The choice closest to a misspelt ``word`` (difflib, case ignored), or ``None``."""
-    if not isinstance(word, str):
-        return None
-    names = {str(choice).lower(): str(choice) for choice in choices}
-    close = difflib.get_close_matches(word.lower(), list(names), n=1, cutoff=cutoff)
-    return names[close[0]] if close else None
-
-
-def did_you_mean(word, choices, cutoff: float = 0.6) -> str:
-    """``"; did you mean 'X'?"`` for the choice closest to a misspelt ``word`` (:func:`closest`), or ``""``.
-
-    Examples
-    --------
-    >>> did_you_mean("gain_margins", ["gain_margin", "phase_margin"])
-    "; did you mean 'gain_margin'?"
-    >>> did_you_mean("happiness", ["gain_margin"])
-    ''
-    """
-    match = closest(word, choices, cutoff)
-    return "" if match is None else f"; did you mean {match!r}?"
 
 
 def choice_error(value, choices, what: str = "one of") -> str:
@@ -742,6 +734,9 @@ MAX_LTI_ORDER = 40
 MAX_LTI_FREQUENCY = 1e12
 #: sections a design with an LTI plant may not have: they vary, size or simulate a hydraulic servo
 SERVO_ONLY = ("monte_carlo", "comparison")
+#: spec kinds that read what only a hydraulic servo has (an LTI plant is driven by the controller alone)
+SERVO_SPECS = {"cavitation": "reads the chamber pressures", "static_stiffness": "needs a load-force input",
+               "dynamic_compliance": "needs a load-force input"}
 
 
 def _lti_design(root: _Table, plant_table: _Table, name: str, title: str, description: str, source: str,
@@ -757,9 +752,8 @@ def _lti_design(root: _Table, plant_table: _Table, name: str, title: str, descri
     spec_list = tuple(_spec(t) for t in root.tables("specs", MAX_SPECS))
     _check_loop_points(spec_list, controller, source)
     for k, spec in enumerate(spec_list):
-        if spec.kind == "cavitation":
-            raise root.error(f"specs[{k}].kind", "cavitation reads the chamber pressures of a hydraulic servo; an LTI "
-                                                 "plant has none")
+        if spec.kind in SERVO_SPECS:
+            raise root.error(f"specs[{k}].kind", f"{spec.kind} {SERVO_SPECS[spec.kind]}; an LTI plant has none")
     scenario = root.table("scenarios", {})
     for key in ("positions", "load_force"):
         if scenario.has(key):
@@ -1079,15 +1073,14 @@ def _check_mpc_work(table: _Table, settings: ComparisonSettings, cases: dict) ->
 def _distributions(table: _Table | None, servo) -> tuple:
     """``[monte_carlo.parameters]``: ``"path" = { distribution = ..., ... }`` for any numeric servo parameter, each
     value read in the parameter's own unit (:data:`UNITS`)."""
-    from workbench.tuning.distributions import KINDS, Distribution
     if table is None:
         return ()
-    found = []
+    units, found = parameter_units(servo), []
     for path in list(table.data)[:MAX_TABLES + 1]:
         if len(found) == MAX_TABLES:
             raise table.error(path, f"at most {MAX_TABLES} parameters")
-        unit = _parameter_unit(servo, path)
-        if unit is None:
+        unit = units.get(path)
+        if unit is None or not _numeric(servo, path):
             raise table.error(path, "names no numeric parameter of the servo; give its path, e.g. "
                                     "fluid.bulk_modulus, load.mass, valve.centre_leakage, actuator.line_volume")
         spread = table.table(path)
@@ -1115,17 +1108,12 @@ def _distributions(table: _Table | None, servo) -> tuple:
     return tuple(found)
 
 
-def _parameter_unit(servo, path: str) -> str | None:
-    """The unit of the numeric servo parameter at ``path`` (``"fluid.bulk_modulus"`` → ``"Pa"``), or None."""
-    obj, *parts = [servo, *path.split(".")]
-    for part in parts[:-1]:
-        obj = getattr(obj, part, None)
-        if not dataclasses.is_dataclass(obj):
-            return None
-    value = getattr(obj, parts[-1], None)
-    if isinstance(value, bool) or not isinstance(value, (int, float)):
-        return None
-    return UNITS.get(type(obj), {}).get(parts[-1], {"supply_pressure": "Pa", "transducer_gain": "V/m"}.get(parts[-1]))
+def _numeric(servo, path: str) -> bool:
+    """The servo parameter at ``path`` holds a number (an optional one may be None: nothing to draw around)."""
+    value = servo
+    for part in path.split("."):
+        value = getattr(value, part)
+    return isinstance(value, (int, float)) and not isinstance(value, bool)
 
 
 def _monte_carlo(table: _Table, servo) -> MonteCarloSettings:

@@ -6,6 +6,7 @@ Every error the library raises on bad input derives from :class:`WorkbenchError`
 
 from __future__ import annotations
 
+import difflib
 import reprlib
 
 
@@ -95,3 +96,26 @@ def _repr() -> reprlib.Repr:
 
 
 _REPR = _repr()
+
+
+def closest(word, choices, cutoff: float = 0.6) -> str | None:
+    """The choice closest to a misspelt ``word`` (difflib, case ignored), or ``None``."""
+    if not isinstance(word, str):
+        return None
+    names = {str(choice).lower(): str(choice) for choice in choices}
+    close = difflib.get_close_matches(word.lower(), list(names), n=1, cutoff=cutoff)
+    return names[close[0]] if close else None
+
+
+def did_you_mean(word, choices, cutoff: float = 0.6) -> str:
+    """``"; did you mean 'X'?"`` for the choice closest to a misspelt ``word`` (:func:`closest`), or ``""``.
+
+    Examples
+    --------
+    >>> did_you_mean("gain_margins", ["gain_margin", "phase_margin"])
+    "; did you mean 'gain_margin'?"
+    >>> did_you_mean("happiness", ["gain_margin"]), did_you_mean("spec", ["plants", "specs"])
+    ('', "; did you mean 'specs'?")
+    """
+    match = closest(word, choices, cutoff)
+    return "" if match is None else f"; did you mean {match!r}?"

@@ -17,14 +17,14 @@ import numpy as np
 
 from workbench import __version__
 from workbench.analysis.closed_loop import POSITION_FEEDBACK, LoopAnalysis, LoopMargins
-from workbench.analysis.frequency import sample_time, to_continuous
+from workbench.analysis.frequency import peak, sample_time, to_continuous
 from workbench.analysis.plot_grid import adaptive_response
 from workbench.analysis.simulation import TimeResponse
-from workbench.design import Design
+from workbench.design import Design, parameter_units
 from workbench.reproduction import Comparison
 from workbench.specs.base import Verdict
 from workbench.specs.frequency import LOWEST_FREQUENCY
-from workbench.tuning.problem import Scenario, TuningResult
+from workbench.tuning.problem import Scenario, TuningResult, linear_step
 from workbench.tuning.studies import MonteCarloResult
 
 SCHEMA = "workbench.results/1"
@@ -41,24 +41,6 @@ def _parameters(obj) -> dict:
         elif isinstance(value, (int, float, str, bool, tuple)) or value is None:
             result[field.name] = value
     return result
-
-
-#: units of the servo's own fields (its parts' units are the design loader's, :data:`workbench.design.UNITS`)
-SERVO_UNITS = {"supply_pressure": "Pa", "transducer_gain": "V/m", "amplifier_gain": "A/V"}
-
-
-def _parameter_units(obj, path: str = "") -> dict:
-    """``{"valve.rated_flow": "m^3/s", ...}``: the SI unit of every numeric parameter :func:`_parameters` lists."""
-    from workbench.design import UNITS
-    known = UNITS.get(type(obj), SERVO_UNITS if path == "" else {})
-    units = {}
-    for field in dataclasses.fields(obj):
-        value, key = getattr(obj, field.name), f"{path}.{field.name}" if path else field.name
-        if dataclasses.is_dataclass(value):
-            units.update(_parameter_units(value, key))
-        elif field.name in known:
-            units[key] = known[field.name]
-    return units
 
 
 def _trimmed(coefficients) -> list[float]:
@@ -91,7 +73,7 @@ def loop_summary(analysis: LoopAnalysis) -> dict:
     margins = {point: analysis.margins(point) for point in analysis.loop_points}
     gain_at = min(margins, key=lambda point: margins[point].gain.worst_db)
     phase_at = min(margins, key=lambda point: margins[point].phase.value_deg)
-    loaded = _has_load(analysis)  # a plant without a load input (an LTI model) has no stiffness: not defined
+    loaded = analysis.has_load_input  # without one (an LTI model) the stiffness is not defined: null, not NaN
     low_stiffness = analysis.minimum_stiffness(LOWEST_FREQUENCY, LOWEST_FREQUENCY)[0] if loaded else None
     return {"K_v": analysis.K_v, "gain_margin_db": margins[gain_at].gain.worst_db,
             "gain_margin_frequency_rad_s": _worst_gain_frequency(margins[gain_at]), "gain_margin_at": gain_at,
@@ -102,14 +84,6 @@ def loop_summary(analysis: LoopAnalysis) -> dict:
             "static_stiffness_N_per_m": analysis.static_stiffness if loaded else None,
             "low_frequency_stiffness_N_per_m": low_stiffness, "low_frequency_rad_s": LOWEST_FREQUENCY,
             "stable": analysis.stable}
-
-
-def _has_load(analysis: LoopAnalysis) -> bool:
-    """The plant's load force acts on it (its stiffness is defined): a plant given without one (an LTI model) is
-    connected with a zero ``load_force`` column."""
-    plant = analysis.loop.plant
-    column = plant.input_labels.index("load_force")
-    return bool(np.any(np.asarray(plant.B)[:, column]) or np.any(np.asarray(plant.D)[:, column]))
 
 
 def _worst_gain_frequency(margins: LoopMargins) -> float:
@@ -126,14 +100,14 @@ def _frequency_series(analysis: LoopAnalysis, point: str = "valve_input") -> tup
 
 
 def _sensitivity(analysis: LoopAnalysis) -> dict:
-    """|S| and |T| (dB) of the loop broken at the position feedback, its peak Ms and its −3 dB bandwidth."""
+    """|S| and |T| (dB) of the loop broken at the position feedback, with its peak Ms (refined as the
+    ``sensitivity_peak`` spec certifies it) and its −3 dB bandwidth."""
     omega, response = _frequency_series(analysis, POSITION_FEEDBACK)
     sensitivity, complementary = 1.0 / np.abs(1.0 + response), np.abs(response / (1.0 + response))
-    peak = int(np.argmax(sensitivity))
+    ms, where = peak(analysis.loop.broken_at(POSITION_FEEDBACK), lambda value: 1.0 / abs(1.0 + value))
     return {"omega_rad_s": omega, "sensitivity_db": 20 * np.log10(sensitivity),
             "complementary_db": 20 * np.log10(complementary), "point": POSITION_FEEDBACK,
-            "peak_db": float(20 * np.log10(sensitivity[peak])), "peak_frequency_rad_s": float(omega[peak]),
-            "bandwidth_rad_s": analysis.feedback_bandwidth}
+            "peak_db": 20 * math.log10(ms), "peak_frequency_rad_s": where, "bandwidth_rad_s": analysis.feedback_bandwidth}
 
 
 def _pole_zero(analysis: LoopAnalysis) -> dict:
@@ -200,11 +174,13 @@ def series(design: Design, scenarios: tuple[Scenario, ...], analyses: list[LoopA
             "gain_margin_db": analysis.margins(point).gain.worst_db,
             "gain_margin_frequency_rad_s": _worst_gain_frequency(analysis.margins(point))}
     start = 0.0 if nominal.point is None else float(nominal.point.state[0])
-    channel = analysis.loop.channel("position", "reference")
-    # an LTI plant has no nonlinear model: its step is the linear one alone
-    times = np.linspace(0.0, design.duration, 1001) if nonlinear is None else nonlinear.time
-    reference = np.full(times.size, design.step) if nonlinear is None else nonlinear.reference - start
-    linear = control.forced_response(channel, T=times, U=np.full(times.size, design.step)).outputs
+    if nonlinear is None:  # an LTI plant has no nonlinear model: its step is the certificate's exact linear one
+        run = linear_step(analysis, design.step, design.duration)
+        times, reference, linear = run.time, run.reference, run.output("position")
+    else:
+        times, reference = nonlinear.time, nonlinear.reference - start
+        linear = control.forced_response(analysis.loop.channel("position", "reference"), T=times,
+                                         U=np.full(times.size, design.step)).outputs
     overshoot = next((s.limit for s in design.specs if s.kind == "overshoot"), None)
     stiffness_limit = next((s.limit for s in design.specs if s.kind == "static_stiffness"), None)
     stiffness_omega = np.logspace(-1, 4, 300)
@@ -223,7 +199,7 @@ def series(design: Design, scenarios: tuple[Scenario, ...], analyses: list[LoopA
         "pole_zero": _pole_zero(analysis),
         "stroke": _stroke(design),
         "stiffness": {"omega_rad_s": stiffness_omega, "stiffness_N_per_m": analysis.dynamic_stiffness(stiffness_omega),
-                      "requirement_N_per_m": stiffness_limit} if _has_load(analysis) else {"omega_rad_s": []},
+                      "requirement_N_per_m": stiffness_limit} if analysis.has_load_input else {"omega_rad_s": []},
         "scenario_bode": scenario_bode,
     }
 
@@ -336,7 +312,7 @@ def build_results(design: Design, controller, verdicts: tuple[Verdict, ...], sce
                    "description": design.description},
         "plant": {"kind": "lti" if servo is None else type(servo).__name__,
                   "parameters": _lti_parameters(shown.plant) if servo is None else _parameters(servo),
-                  "units": {} if servo is None else _parameter_units(servo),
+                  "units": {} if servo is None else parameter_units(servo),
                   "operating_point": {"position": position, "load_force": load},
                   "characteristics": characteristics},
         "sizing": None if design.sizing is None else [dataclasses.asdict(step) for step in design.sizing.steps],

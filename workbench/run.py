@@ -5,15 +5,18 @@ from __future__ import annotations
 import dataclasses
 from collections.abc import Callable
 from dataclasses import dataclass
+from pathlib import Path
 
 from workbench.controllers import ServoController
 from workbench.design import Design, MonteCarloSettings
-from workbench.errors import WorkbenchError
+from workbench.errors import ImplausibleResultError, ParameterError, WorkbenchError
+from workbench.plausibility import implausible_numbers
 from workbench.results import build_results
+from workbench.serialization import finite_json
 from workbench.tuning.casadi_tuner import CasadiTuner
 from workbench.tuning.distributions import with_values
 from workbench.tuning.problem import Scenario, TuningProblem, TuningResult
-from workbench.tuning.studies import MonteCarloResult, monte_carlo
+from workbench.tuning.studies import MonteCarloResult, monte_carlo, tradeoff
 
 #: robust tuning: re-tune at most this often, adding at most this many failing training draws each time
 ROBUST_ROUNDS = 6
@@ -172,7 +175,7 @@ def run_design(design: Design, tune: bool, progress: Callable[[str], None] = lam
     remedies = None
     if advice and failed and isinstance(controller, ServoController) and design.servo is not None:
         from workbench.advice import advise
-        remedies = advise(design, controller, progress)
+        remedies = advise(design, controller, problem.scenarios[0].point, progress)
         log.extend(f"advice: {r.change}: {'would pass' if r.passed else 'would still fail'} ({r.message})"
                    for r in remedies)
     progress("simulating the nonlinear step response and assembling the results")
@@ -181,26 +184,44 @@ def run_design(design: Design, tune: bool, progress: Callable[[str], None] = lam
                          comparison, worst=worst, robust=robust, study_error=study_error, remedies=remedies)
 
 
+def certified_results(design: Design, tune: bool, progress: Callable[[str], None] = lambda message: None,
+                      advice: bool = True) -> dict:
+    """:func:`run_design` as results.json holds it (JSON-safe: infinities as strings), refused if it would pass on
+    a NaN or an impossible infinity (:mod:`workbench.plausibility`); otherwise those numbers join the design's own
+    warnings (``results["warnings"]``).
+
+    Raises
+    ------
+    ImplausibleResultError
+        A passing run whose claimed numbers include such a number: nothing is certified on it.
+    """
+    results = finite_json(run_design(design, tune=tune, progress=progress, advice=advice))
+    implausible = implausible_numbers(results)
+    if implausible and results["passed"]:
+        raise ImplausibleResultError(f"{design.source}: the run would pass on {implausible[0]}"
+                                     f"{f' (and {len(implausible) - 1} more)' if len(implausible) > 1 else ''}; "
+                                     "no verdict rests on such a number, so nothing is certified: check the "
+                                     "magnitudes of the plant")
+    results["warnings"] = [*design.warnings, *(f"{line} (the analysis broke down here)" for line in implausible)]
+    return results
+
+
 def run_and_report(design: Design, folder=None, tune: bool = True, advice: bool = True,
                    progress: Callable[[str], None] = lambda message: None) -> dict:
-    """:func:`run_design`, then the same report pair ``workbench tune`` writes: ``folder/index.html`` and
+    """:func:`certified_results`, then the same report pair ``workbench tune`` writes: ``folder/index.html`` and
     ``folder/results.json`` (default ``reports/<design name>``), replaced as one unit. For design scripts and
     notebooks.
 
     Returns
     -------
     dict
-        The results as written to results.json (JSON-safe: infinities as strings).
+        The results as written to results.json.
     """
-    from pathlib import Path
-
     from workbench.report import write_report
     from workbench.report.folder import check_output_folder
-    from workbench.serialization import finite_json
     directory = Path(folder) if folder is not None else Path("reports") / design.name
     check_output_folder(directory)
-    results = finite_json(run_design(design, tune=tune, progress=progress, advice=advice))
-    results["warnings"] = list(design.warnings)
+    results = certified_results(design, tune, progress, advice)
     write_report(results, directory, with_results=True)
     return results
 
@@ -217,8 +238,6 @@ def tradeoff_front(design: Design, kind: str, limits, measure: str | None = None
         ``K_v`` (worst scenario) and ``measured``: the worst certified value of every spec kind, ``measure``'s
         included (its spec taken as a soft, unconstrained one).
     """
-    from workbench.errors import ParameterError
-    from workbench.tuning.studies import tradeoff
     problem = design.problem()
     kinds = {spec.kind for spec in problem.specs}
     if kind not in kinds or (measure is not None and measure not in kinds):

@@ -74,6 +74,7 @@ def table(properties: dict, required=()) -> dict:
 
 
 def _required(cls) -> list[str]:
+    """The fields of ``UNITS[cls]`` without a default: the keys a design file must give."""
     return [f.name for f in dataclasses.fields(cls) if f.default is dataclasses.MISSING
             and f.default_factory is dataclasses.MISSING and f.name in UNITS[cls]]
 
@@ -101,9 +102,7 @@ def element(cls, kind: str | None = None) -> dict:
                   for name, unit in UNITS[cls].items()}
     properties["name"] = {"type": "string"}
     properties["kind"] = {"const": kind} if kind is not None else {"type": "string"}
-    required = [f.name for f in dataclasses.fields(cls) if f.default is dataclasses.MISSING
-                and f.default_factory is dataclasses.MISSING and f.name in UNITS[cls]]
-    return table(properties, required + (["kind"] if kind is not None else []))
+    return table(properties, _required(cls) + (["kind"] if kind is not None else []))
 
 
 def by_kind(branches: dict[str, dict]) -> dict:

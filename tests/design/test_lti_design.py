@@ -109,3 +109,39 @@ def test_time_domain_specs_on_an_lti_plant_tune_to_a_certified_pass(tmp_path):
                               * control.tf([1.0], [1.0, 3.0, 3.0, 1.0]))
     info = control.step_info(closed, T=np.linspace(0.0, 30.0, 6001), SettlingTimeThreshold=0.02)
     assert info["Overshoot"] <= 20.0 + 1e-6 and info["SettlingTime"] <= 20.0
+
+
+def test_a_sampled_controller_on_an_lti_plant_is_certified_on_the_sampled_loop(tmp_path, tuned):
+    """Ts = 0.5 s (a quarter of the lag's time constant sum): the margins are the ZOH loop's, as python-control's
+    stability_margins on c2d(G, zoh) with the Tustin PI computes them, and sampling costs loop gain."""
+    text = LAG.read_text(encoding="utf-8").replace("[controller.pid]", '[controller]\nsample_time = "0.5 s"\n\n'
+                                                   "[controller.pid]")
+    design = tmp_path / "sampled.toml"
+    design.write_text(text, encoding="utf-8")
+    assert main(["tune", str(design), "-o", str(tmp_path / "out"), "--quiet", "--no-advice"]) == 0
+    results = json.loads((tmp_path / "out" / "results.json").read_text())
+    values = {p["name"]: p["value"] for p in results["controller"]["parameters"]}
+    ts = 0.5
+    pi = control.tf([values["pid.kp"]], [1.0], ts) + control.tf([values["pid.ki"] * ts / 2] * 2, [1.0, -1.0], ts)
+    gain, phase = control.stability_margins(pi * control.c2d(control.tf([1.0], [1.0, 3.0, 3.0, 1.0]), ts, "zoh"))[:2]
+    assert results["loop"]["gain_margin_db"] == pytest.approx(20 * np.log10(gain), rel=1e-9)
+    assert results["loop"]["phase_margin_deg"] == pytest.approx(phase, rel=1e-9)
+    assert results["loop"]["K_v"] < tuned[0]["loop"]["K_v"]  # the continuous design's
+
+
+@pytest.mark.parametrize("spec", [{"kind": "static_stiffness", "limit": "1e6 N/m"},
+                                  {"kind": "dynamic_compliance", "limit": "1e-6 m/N", "band": ["1 rad/s", "10 rad/s"]}])
+def test_stiffness_specs_cannot_pass_on_a_plant_without_a_load_input(spec):
+    """The design file refuses them by key; through the Python API the stiffness is NaN (not defined), so the
+    spec fails rather than passing on an infinite stiffness nobody measured."""
+    data = _design({"numerator": [1.0], "denominator": [1.0, 3.0, 3.0, 1.0]})
+    with pytest.raises(Exception, match="specs\\[1\\].kind: .* needs a load-force input"):
+        parse_design({**data, "specs": [*data["specs"], spec]})
+    from workbench import specs
+    from workbench.tuning.problem import TuningProblem
+    cls = specs.SPECS[spec["kind"]]
+    built = (cls(limit=1e6) if spec["kind"] == "static_stiffness" else cls(limit=1e-6, band=(1.0, 10.0)))
+    problem = TuningProblem(controller=ServoController(pid=PID(kp=0.5, ki=0.1)), specs=(built,),
+                            scenarios=(Scenario(name="lag", plant=control.tf([1.0], [1.0, 3.0, 3.0, 1.0])),))
+    verdict = next(v for v in problem.certify(problem.controller) if v.kind == spec["kind"])
+    assert not verdict.passed and np.isnan(verdict.value)

@@ -82,14 +82,16 @@ def test_a_parasitic_pole_does_not_stretch_the_axis():
 
 
 def test_the_sensitivity_peak_is_the_certified_one(appendix1):
-    """The plotted Ms is within 0.1 % of the exact peak of 1/|1 + L| (refined by the certificate)."""
+    """The Ms marked on the figure is the exact peak of 1/|1 + L| (refined as the sensitivity_peak spec certifies
+    it), and no point of the plotted curve lies above it."""
     design = _design("rydberg_appendix1")
     problem = design.problem()
     loop = problem.evidences(problem.controller)[0].analysis.loop.broken_at("position_feedback")
     exact, where = peak(loop, lambda value: 1.0 / abs(1.0 + value))
     shown = appendix1["series"]["sensitivity"]
-    assert 10 ** (shown["peak_db"] / 20) == pytest.approx(exact, rel=1e-3)
-    assert shown["peak_frequency_rad_s"] == pytest.approx(where, rel=1e-2)
+    assert 10 ** (shown["peak_db"] / 20) == pytest.approx(exact, rel=1e-12)
+    assert shown["peak_frequency_rad_s"] == pytest.approx(where, rel=1e-12)
+    assert max(shown["sensitivity_db"]) <= shown["peak_db"] + 1e-9
     assert shown["bandwidth_rad_s"] == pytest.approx(appendix1["loop"]["feedback_bandwidth_rad_s"], rel=1e-12)
 
 

@@ -287,7 +287,17 @@ class LoopAnalysis:
         return bandwidth(control.feedback(self.loop.broken_at(POSITION_FEEDBACK), 1))
 
     @functools.cached_property
+    def has_load_input(self) -> bool:
+        """The load force acts on the plant (a plant given without one, such as an LTI model, is connected with a
+        zero ``load_force`` column): only then is a stiffness defined."""
+        compliance = self.loop.channel("position", "load_force")
+        return bool(np.any(compliance.B) or np.any(compliance.D))
+
+    @functools.cached_property
     def static_stiffness(self) -> float:
+        """N/m; NaN (not defined) without a load input, so that no stiffness spec can pass on it."""
+        if not self.has_load_input:
+            return math.nan
         return static_stiffness(self.loop.channel("position", "load_force"))
 
     @functools.cached_property
@@ -301,12 +311,16 @@ class LoopAnalysis:
                 f"delta_h={self.delta_h!r}, stable={self.stable!r})")
 
     def dynamic_stiffness(self, omega) -> np.ndarray:
-        """|ΔF_L/ΔXp|(jω) with the loop closed, N/m."""
+        """|ΔF_L/ΔXp|(jω) with the loop closed, N/m (NaN without a load input)."""
+        if not self.has_load_input:
+            return np.full(np.shape(np.atleast_1d(omega)), math.nan)
         return 1.0 / np.abs(evaluate(self.loop.channel("position", "load_force"), omega))
 
     def minimum_stiffness(self, low: float, high: float) -> tuple[float, float]:
         """(min |ΔF_L/ΔXp|(jω) over ``low ≤ ω ≤ high``, the ω where it is smallest), N/m and rad/s; ``low = 0``
-        includes the static value."""
+        includes the static value. NaN without a load input."""
+        if not self.has_load_input:
+            return math.nan, math.nan
         return minimum_stiffness(self.loop.channel("position", "load_force"), low, high)
 
     def load_error(self, load_force: float) -> float:

@@ -235,27 +235,29 @@ class CasadiTuner:
         starts = [start] + [scaling.draw(generator) for _ in range(problem.multistart)]
         tally = _Tally()
         loops = _Loops(problem, start)  # any reference point serves every start
+        moved = []
         for initial in starts:
-            moved, evidences = self._on_gain_ray(problem, initial, loops)
-            self._rounds(problem, moved, evidences, loops, tally)
-            if moved is not initial and problem.needs_simulation and not any(
-                    self._kept(c.verdicts) for c in tally.candidates):
-                # the gain ray sits on the margins, where a time-domain spec (overshoot, settling) may already fail
-                # and its rollout proxy give the NLP no way back: try the start as given too
-                self._rounds(problem, initial, None, loops, tally)
+            shifted, evidences = self._on_gain_ray(problem, initial, loops)
+            self._rounds(problem, shifted, evidences, loops, tally)
+            if shifted is not initial:
+                moved.append(initial)
         passing = [c for c in tally.candidates if self._kept(c.verdicts)]
         if not passing:
-            # the rounds start on the gain ray, at the margins: a start that already meets every hard spec (a
-            # time-domain spec the gain ray overshoots) proves the specs feasible, so tune from it before any talk
-            # of infeasibility
-            given = self._certified(problem, start)
-            tally.candidates.append(given)
-            if self._kept(given.verdicts):
-                self._rounds(problem, start, given.evidences, loops, tally)
-                passing = [c for c in tally.candidates if self._kept(c.verdicts)]
+            self._from_given_starts(problem, moved, loops, tally)
+            passing = [c for c in tally.candidates if self._kept(c.verdicts)]
         if not passing:
             return self._infeasible(problem, tally, start, clock, loops)
         return self._success(problem, min(passing, key=lambda c: c.objective), tally, clock)
+
+    def _from_given_starts(self, problem: TuningProblem, starts: list, loops: _Loops, tally: _Tally) -> None:
+        """Before any talk of infeasibility: the starts the gain ray moved to the margins, certified as given and, where
+        that proves the specs feasible or a time-domain spec may have failed on the ray (its rollout proxy then gives
+        the NLP no way back), tuned from there too."""
+        for initial in starts:
+            given = self._certified(problem, initial)
+            tally.candidates.append(given)
+            if self._kept(given.verdicts) or problem.needs_simulation:
+                self._rounds(problem, initial, given.evidences, loops, tally)
 
     def _rounds(self, problem: TuningProblem, values: np.ndarray, evidences, loops: _Loops, tally: _Tally,
                 elastic: tuple[str, ...] = ()) -> None:
