@@ -94,17 +94,22 @@ def test_python_control_systems_are_plants(plant):
     assert analysis.gain_margin.value_db == pytest.approx(20 * np.log10(8.0 / 0.5), rel=1e-9)  # critical gain 8
 
 
+def _tuned_variant(tmp_path, old: str, new: str) -> tuple[dict, dict]:
+    """The lag's design file with ``old`` replaced by ``new``, tuned through the CLI (it must pass): its results and
+    its tuned parameter values."""
+    design = tmp_path / "variant.toml"
+    design.write_text(LAG.read_text(encoding="utf-8").replace(old, new), encoding="utf-8")
+    assert main(["tune", str(design), "-o", str(tmp_path / "out"), "--quiet", "--no-advice"]) == 0
+    results = json.loads((tmp_path / "out" / "results.json").read_text())
+    return results, {p["name"]: p["value"] for p in results["controller"]["parameters"]}
+
+
 def test_time_domain_specs_on_an_lti_plant_tune_to_a_certified_pass(tmp_path):
     """Overshoot ≤ 20 % and settling ≤ 20 s beside the margins: certified on the exact linear step, and the tuner
     finds a design (the margin-limited gain ray overshoots; it then tunes from the given start too). Independent
     check by python-control's step_info on the same closed loop."""
-    text = LAG.read_text(encoding="utf-8").replace("[scenarios]", '[[specs]]\nkind = "overshoot"\nlimit = 0.2\n\n'
-                                                   '[[specs]]\nkind = "settling_time"\nlimit = "20 s"\n\n[scenarios]')
-    design = tmp_path / "lag.toml"
-    design.write_text(text, encoding="utf-8")
-    assert main(["tune", str(design), "-o", str(tmp_path / "out"), "--quiet", "--no-advice"]) == 0
-    results = json.loads((tmp_path / "out" / "results.json").read_text())
-    values = {p["name"]: p["value"] for p in results["controller"]["parameters"]}
+    _, values = _tuned_variant(tmp_path, "[scenarios]", '[[specs]]\nkind = "overshoot"\nlimit = 0.2\n\n'
+                               '[[specs]]\nkind = "settling_time"\nlimit = "20 s"\n\n[scenarios]')
     closed = control.feedback(control.tf([values["pid.kp"], values["pid.ki"]], [1.0, 0.0])
                               * control.tf([1.0], [1.0, 3.0, 3.0, 1.0]))
     info = control.step_info(closed, T=np.linspace(0.0, 30.0, 6001), SettlingTimeThreshold=0.02)
@@ -114,13 +119,8 @@ def test_time_domain_specs_on_an_lti_plant_tune_to_a_certified_pass(tmp_path):
 def test_a_sampled_controller_on_an_lti_plant_is_certified_on_the_sampled_loop(tmp_path, tuned):
     """Ts = 0.5 s (a quarter of the lag's time constant sum): the margins are the ZOH loop's, as python-control's
     stability_margins on c2d(G, zoh) with the Tustin PI computes them, and sampling costs loop gain."""
-    text = LAG.read_text(encoding="utf-8").replace("[controller.pid]", '[controller]\nsample_time = "0.5 s"\n\n'
-                                                   "[controller.pid]")
-    design = tmp_path / "sampled.toml"
-    design.write_text(text, encoding="utf-8")
-    assert main(["tune", str(design), "-o", str(tmp_path / "out"), "--quiet", "--no-advice"]) == 0
-    results = json.loads((tmp_path / "out" / "results.json").read_text())
-    values = {p["name"]: p["value"] for p in results["controller"]["parameters"]}
+    results, values = _tuned_variant(tmp_path, "[controller.pid]", '[controller]\nsample_time = "0.5 s"\n\n'
+                                     "[controller.pid]")
     ts = 0.5
     pi = control.tf([values["pid.kp"]], [1.0], ts) + control.tf([values["pid.ki"] * ts / 2] * 2, [1.0, -1.0], ts)
     gain, phase = control.stability_margins(pi * control.c2d(control.tf([1.0], [1.0, 3.0, 3.0, 1.0]), ts, "zoh"))[:2]
